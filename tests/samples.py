@@ -1,0 +1,74 @@
+"""One filled-in instance of every rf_msgs message, as rosbags dataclasses."""
+
+import numpy as np
+from rosbags.typesys.store import Typestore
+
+
+def rf_msgs_samples(store: Typestore, header_type: str = "std_msgs/msg/Header") -> dict:
+    """``{msgtype: message}`` with every field set to a value other than its default."""
+    t = store.types
+    Time = t["builtin_interfaces/msg/Time"]
+    Header = t[header_type]
+    rng = np.random.default_rng(3)
+
+    def header(i: int):
+        stamp = Time(sec=1_700_000_000 + i, nanosec=1000 * i + 7)
+        if "seq" in Header.__dataclass_fields__:  # ROS 1 headers carry a sequence number
+            return Header(seq=i, stamp=stamp, frame_id=f"frame{i}")
+        return Header(stamp=stamp, frame_id=f"frame{i}")
+
+    mac = np.array([0x00, 0x11, 0x32, 0xAB, 0xCD, 0xEF], dtype=np.uint8)
+    n = 234 * 4 * 1
+    station = t["rf_msgs/msg/Station"](header=header(3), mac=mac, channel=42, rssi=-51)
+    estimate = t["rf_msgs/msg/AccessPointEstimate"](
+        txmac=mac,
+        position=t["geometry_msgs/msg/Point"](x=1.5, y=-2.25, z=2.0),
+        covariance=np.arange(9, dtype=np.float64) / 10.0,
+        n_bearings=321,
+    )
+    return {
+        "rf_msgs/msg/Wifi": t["rf_msgs/msg/Wifi"](
+            header=header(1),
+            ap_id=3,
+            txmac=mac,
+            chan=42,
+            n_sub=234,
+            n_rows=4,
+            n_cols=1,
+            bw=80,
+            mcs=7,
+            rssi=-47,
+            fc=5210,
+            seq_num=65535,
+            csi_real=rng.standard_normal(n),
+            csi_imag=rng.standard_normal(n),
+            rx_id="radio0",
+            msg_id=12,
+        ),
+        "rf_msgs/msg/Bearing": t["rf_msgs/msg/Bearing"](
+            header=header(2),
+            ap_id=3,
+            txmac=mac,
+            n_tx=1,
+            n_rx=4,
+            seq=17,
+            rssi=np.array([-47, -49, -50, -48], dtype=np.int32),
+            aoa=np.array([0.75, -2.0]),
+        ),
+        "rf_msgs/msg/Station": station,
+        "rf_msgs/msg/AccessPoints": t["rf_msgs/msg/AccessPoints"](
+            header=header(4), aps=[station, station]
+        ),
+        "rf_msgs/msg/AccessPointEstimate": estimate,
+        "rf_msgs/msg/AccessPointMap": t["rf_msgs/msg/AccessPointMap"](
+            header=header(5), aps=[estimate]
+        ),
+        "rf_msgs/msg/BearingQuality": t["rf_msgs/msg/BearingQuality"](
+            header=header(6),
+            txmac=mac,
+            confidence=0.93,
+            sigma=0.05,
+            n_packets=20,
+            calibrated=True,
+        ),
+    }

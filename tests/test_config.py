@@ -1,0 +1,72 @@
+"""Parameters: one declaration serves the nodes, the params files and the offline tools."""
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from csi_node.config import CsiConfig
+from processing_node.config import ProcessingConfig
+from wais_ros.config import config_from_mapping, load_config, parameter_specs, read_params_file
+from wais_ros.errors import ConfigError
+from wifi_graph_node.config import GraphConfig
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_PARAMS = ROOT / "config" / "wais.yaml"
+NODES = {"csi_node": CsiConfig, "processing_node": ProcessingConfig, "wifi_graph_node": GraphConfig}
+
+
+@pytest.mark.parametrize("node", sorted(NODES))
+def test_default_params_file_lists_every_parameter_at_its_default(node):
+    cls = NODES[node]
+    values = read_params_file(DEFAULT_PARAMS, node)
+    assert set(values) == {s.name for s in parameter_specs(cls)}
+    assert load_config(cls, DEFAULT_PARAMS, node) == cls()
+
+
+def test_every_parameter_has_a_description():
+    for cls in NODES.values():
+        for spec in parameter_specs(cls):
+            assert spec.description.strip(), spec.name
+
+
+def test_wildcard_section_and_node_section_merge(tmp_path):
+    path = tmp_path / "p.yaml"
+    path.write_text(
+        yaml.safe_dump(
+            {
+                "/**": {"ros__parameters": {"rssi_threshold": -70}},
+                "processing_node": {"ros__parameters": {"algo": "fft"}},
+            }
+        )
+    )
+    config = load_config(ProcessingConfig, path, "processing_node")
+    assert config.rssi_threshold == -70.0 and isinstance(config.rssi_threshold, float)
+    assert config.algo == "fft"
+
+
+@pytest.mark.parametrize(
+    ("values", "message"),
+    [
+        ({"algo": 3}, "parameter 'algo' must be str"),
+        ({"rx_position": "0,0"}, "parameter 'rx_position' must be a list"),
+        ({"rx_position": [0, "a"]}, "parameter 'rx_position' must be a list of numbers"),
+        ({"no_such": 1}, "unknown parameter(s) for ProcessingConfig: no_such"),
+    ],
+)
+def test_bad_values_name_the_parameter(values, message):
+    with pytest.raises(ConfigError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        config_from_mapping(ProcessingConfig, values)
+
+
+def test_bad_params_files_are_clear_errors(tmp_path):
+    with pytest.raises(ConfigError, match="params file not found"):
+        read_params_file(tmp_path / "missing.yaml", "csi_node")
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("csi_node: [unclosed")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        read_params_file(broken, "csi_node")
+    wrong = tmp_path / "wrong.yaml"
+    wrong.write_text("csi_node: {ros__parameters: 3}")
+    with pytest.raises(ConfigError, match="must hold a ros__parameters mapping"):
+        read_params_file(wrong, "csi_node")

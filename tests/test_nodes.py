@@ -1,0 +1,80 @@
+"""Each node starts with --ros-args, declares its parameters and stops cleanly on SIGINT."""
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters
+
+from csi_node.config import CsiConfig
+from processing_node.config import ProcessingConfig
+from wais_ros.config import parameter_specs
+from wifi_graph_node.config import GraphConfig
+
+BIN = Path(sys.executable).parent
+NODES = {
+    "csi_node": (CsiConfig, "rx_id", "test-radio"),
+    "processing_node": (ProcessingConfig, "algo", "music"),
+    "wifi_graph_node": (GraphConfig, "map_frame", "world"),
+}
+
+
+def _call(node, srv_type, name, request, timeout=20.0):
+    client = node.create_client(srv_type, name)
+    assert client.wait_for_service(timeout_sec=timeout), f"{name} not available"
+    future = client.call_async(request)
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    assert future.done(), f"{name} did not answer"
+    return future.result()
+
+
+@pytest.fixture(scope="module")
+def client_node():
+    rclpy.init()
+    node = rclpy.create_node("wais_test_client")
+    yield node
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("name", sorted(NODES))
+def test_node_declares_parameters_and_stops_on_sigint(client_node, name):
+    config_cls, overridden, value = NODES[name]
+    proc = subprocess.Popen(
+        [str(BIN / name), "--ros-args", "-p", f"{overridden}:={value}"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        listed = _call(
+            client_node, ListParameters, f"/{name}/list_parameters", ListParameters.Request()
+        )
+        specs = parameter_specs(config_cls)
+        assert {s.name for s in specs} <= set(listed.result.names)
+        described = _call(
+            client_node,
+            DescribeParameters,
+            f"/{name}/describe_parameters",
+            DescribeParameters.Request(names=[s.name for s in specs]),
+        )
+        for spec, descriptor in zip(specs, described.descriptors, strict=True):
+            assert descriptor.description == spec.description
+        got = _call(
+            client_node,
+            GetParameters,
+            f"/{name}/get_parameters",
+            GetParameters.Request(names=[overridden]),
+        )
+        assert got.values[0].string_value == value
+    finally:
+        time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 0, out
+    assert "Traceback" not in out

@@ -1,0 +1,26 @@
+"""Time is a ROS stamp in integer nanoseconds until the maths needs seconds (DESIGN.md)."""
+
+from typing import Any
+
+NS_PER_S = 1_000_000_000
+
+
+def stamp_to_ns(stamp: Any) -> int:
+    """Nanoseconds of a ``builtin_interfaces/Time`` (rclpy or rosbags message alike)."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def ns_to_sec_nanosec(ns: int) -> tuple[int, int]:
+    """``(sec, nanosec)`` of a stamp in nanoseconds, as ``builtin_interfaces/Time`` holds it."""
+    sec, nanosec = divmod(int(ns), NS_PER_S)
+    return sec, nanosec
+
+
+def ns_to_s(ns: int) -> float:
+    """Seconds as a float, for the maths."""
+    return ns / NS_PER_S
+
+
+def s_to_ns(seconds: float) -> int:
+    """Nanoseconds of a time in seconds, rounded to the nearest nanosecond."""
+    return round(seconds * NS_PER_S)
