@@ -62,6 +62,32 @@ def read_messages(path: str | Path, topics: Iterable[str] | None = None) -> Iter
         raise WaisError(f"cannot read recording {path}: {exc}") from exc
 
 
+def read_raw(
+    path: str | Path, topics: Iterable[str] | None = None
+) -> Iterator[tuple[str, str, int, bytes]]:
+    """``(topic, msgtype, stamp_ns, cdr_bytes)`` of a rosbag2 recording, by time, undecoded.
+
+    For replaying bytes as they were recorded; ROS 1 bags are refused (convert them first).
+    """
+    path = _reader_path(Path(path))
+    if not path.exists():
+        raise WaisError(f"recording not found: {path}")
+    if path.suffix == ".bag":
+        raise WaisError(f"{path} is a ROS 1 bag: convert it with `wais ingest {path} --out BAG`")
+    wanted = None if topics is None else set(topics)
+    try:
+        with AnyReader([path], default_typestore=ros2_typestore()) as reader:
+            connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
+            if wanted is not None and not connections:
+                raise WaisError(f"{path} has none of the topics {', '.join(sorted(wanted))}")
+            for conn, stamp, raw in reader.messages(connections=connections):
+                yield conn.topic, conn.msgtype, stamp, bytes(raw)
+    except WaisError:
+        raise
+    except Exception as exc:  # rosbags raises several unrelated types for damaged files
+        raise WaisError(f"cannot read recording {path}: {exc}") from exc
+
+
 def topics_of(path: str | Path) -> dict[str, str]:
     """``{topic: msgtype}`` of a recording."""
     path = _reader_path(Path(path))

@@ -9,7 +9,11 @@ from wais_ros.errors import WaisError
 
 #: Subcommand modules under ``wais_ros.cli``; each has ``register(subparsers)`` which sets
 #: ``func(args) -> int`` on its parser.
-SUBCOMMANDS: list[str] = []
+SUBCOMMANDS: list[str] = [
+    "replay",
+    "record",
+    "launch",
+]
 
 
 def build_parser() -> argparse.ArgumentParser:

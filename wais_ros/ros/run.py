@@ -10,6 +10,14 @@ from rclpy.node import Node
 from wais_ros.errors import WaisError
 
 
+def close_node(node: Node) -> None:
+    """Let a node finish its work (``close()``: save state, flush) and destroy it."""
+    close = getattr(node, "close", None)
+    if close is not None:
+        close()
+    node.destroy_node()
+
+
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     """Run one node until SIGINT or shutdown; exit status 0 on a clean stop, 2 on bad config."""
     rclpy.init(args=sys.argv if args is None else args)
@@ -24,9 +32,6 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> in
         return 2
     finally:
         if node is not None:
-            close = getattr(node, "close", None)
-            if close is not None:
-                close()
-            node.destroy_node()
+            close_node(node)
         rclpy.try_shutdown()
     return 0

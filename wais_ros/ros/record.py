@@ -1,0 +1,85 @@
+"""``wais record``: write live topics to a rosbag2 recording, losslessly (like ros2 bag record).
+
+Subscriptions take the wire bytes (``raw=True``) and write them as they are; RELIABLE +
+KEEP_ALL so that nothing is dropped while the writer keeps up. Message types are discovered from
+the ROS graph; topics that appear later are picked up when they do.
+"""
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from wais_ros.bags.io import BagWriter
+from wais_ros.ros.kit import message_class
+from wais_ros.ros.qos import STREAM
+
+
+class Recorder:
+    """Subscribes to the asked topics as they appear and writes what they carry."""
+
+    def __init__(self, node: Node, writer: BagWriter, topics: list[str]) -> None:
+        self.node, self.writer = node, writer
+        self.pending = list(topics)
+        self.subscriptions = []
+        node.create_timer(0.2, self.discover)
+        self.discover()
+
+    def discover(self) -> None:
+        """Subscribe to each asked topic once the graph knows its type."""
+        known = dict(self.node.get_topic_names_and_types())
+        for topic in list(self.pending):
+            types = known.get(topic)
+            if not types:
+                continue
+            msgtype = types[0]
+            self.subscriptions.append(
+                self.node.create_subscription(
+                    message_class(msgtype),
+                    topic,
+                    lambda raw, t=topic, m=msgtype: self.write(t, m, raw),
+                    STREAM,
+                    raw=True,
+                )
+            )
+            self.pending.remove(topic)
+
+    def write(self, topic: str, msgtype: str, raw: bytes) -> None:
+        self.writer.write_raw(topic, msgtype, self.node.get_clock().now().nanoseconds, raw)
+
+
+def record(
+    out: str | Path,
+    topics: list[str],
+    storage: str = "mcap",
+    duration_s: float | None = None,
+    use_sim_time: bool = False,
+    log: Callable[[str], None] = print,
+) -> int:
+    """Record until SIGINT (or ``duration_s``); the recording is always closed properly."""
+    rclpy.init(args=[])
+    overrides = [Parameter("use_sim_time", value=True)] if use_sim_time else []
+    node = rclpy.create_node("wais_record", parameter_overrides=overrides)
+    writer = BagWriter(out, storage)
+    try:
+        with writer:
+            recorder = Recorder(node, writer, topics)
+            log(f"recording {', '.join(topics)} to {out}")
+            end = None if duration_s is None else time.monotonic() + duration_s
+            try:
+                while rclpy.ok() and (end is None or time.monotonic() < end):
+                    rclpy.spin_once(node, timeout_sec=0.1)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                pass
+            if recorder.pending:
+                log(f"never seen: {', '.join(recorder.pending)}")
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    counts = ", ".join(f"{t}={n}" for t, n in sorted(writer.counts.items())) or "nothing"
+    log(f"recorded {counts}")
+    return 0

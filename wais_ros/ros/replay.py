@@ -1,0 +1,127 @@
+"""``wais replay``: publish a rosbag2 recording's topics as recorded, with ``/clock``.
+
+Like ``ros2 bag play``: the recorded CDR bytes are published without deserialising them, paced
+by the recording's timestamps (``rate`` times real time), with ``/clock`` for ``use_sim_time``.
+"""
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import rclpy
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from wais_ros.bags.io import read_raw, topics_of
+from wais_ros.errors import WaisError
+from wais_ros.ros.kit import message_class
+from wais_ros.ros.qos import STREAM
+from wais_ros.time import NS_PER_S, ns_to_sec_nanosec
+
+
+@dataclass
+class ReplayOptions:
+    """What ``wais replay`` does; see its ``--help``."""
+
+    rate: float = 1.0
+    loop: bool = False
+    start_s: float = 0.0
+    topics: list[str] | None = None
+    remap: dict[str, str] = field(default_factory=dict)
+    clock_hz: float = 100.0
+    wait_for: list[str] = field(default_factory=list)
+    wait_timeout_s: float = 30.0
+
+
+class Replayer:
+    """Publishes one recording's messages on time; one publisher per topic."""
+
+    def __init__(self, node: Node, bag: Path, options: ReplayOptions) -> None:
+        if options.rate <= 0:
+            raise WaisError("--rate must be positive")
+        self.node, self.bag, self.options = node, bag, options
+        types = topics_of(bag)
+        wanted = options.topics or sorted(types)
+        missing = [t for t in wanted if t not in types]
+        if missing:
+            raise WaisError(f"{bag} has no topic {', '.join(missing)}")
+        self.topics = wanted
+        self.publishers = {
+            topic: node.create_publisher(
+                message_class(types[topic]), options.remap.get(topic, topic), STREAM
+            )
+            for topic in wanted
+        }
+        self.clock = node.create_publisher(Clock, "/clock", STREAM) if options.clock_hz else None
+        self.published = 0
+
+    def wait_for_subscribers(self) -> None:
+        """Block until each ``wait_for`` topic has a subscriber (or time out with an error)."""
+        deadline = time.monotonic() + self.options.wait_timeout_s
+        for topic in self.options.wait_for:
+            publisher = self.publishers.get(topic)
+            if publisher is None:
+                raise WaisError(f"--wait-for {topic}: not a replayed topic")
+            while publisher.get_subscription_count() == 0:
+                if time.monotonic() > deadline:
+                    raise WaisError(
+                        f"no subscriber on {topic} after {self.options.wait_timeout_s} s"
+                    )
+                time.sleep(0.05)
+
+    def _publish_clock(self, stamp_ns: int) -> None:
+        if self.clock is not None:
+            sec, nanosec = ns_to_sec_nanosec(stamp_ns)
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = sec, nanosec
+            self.clock.publish(msg)
+
+    def play_once(self) -> None:
+        """Publish every message once, paced by its recorded timestamp."""
+        rate, start_offset = self.options.rate, round(self.options.start_s * NS_PER_S)
+        clock_period = 1.0 / self.options.clock_hz if self.options.clock_hz else None
+        first = None
+        wall0 = time.monotonic()
+        next_clock = wall0
+        for topic, _, stamp, raw in read_raw(self.bag, self.topics):
+            if first is None:
+                first = stamp + start_offset
+            if stamp < first:
+                continue
+            due = wall0 + (stamp - first) / NS_PER_S / rate
+            while True:
+                now = time.monotonic()
+                if clock_period is not None and now >= next_clock:
+                    sim_now = first + round((now - wall0) * rate * NS_PER_S)
+                    self._publish_clock(min(sim_now, stamp))
+                    next_clock = now + clock_period
+                if now >= due:
+                    break
+                time.sleep(min(due - now, clock_period or 0.01))
+            self._publish_clock(stamp)
+            self.publishers[topic].publish(raw)
+            self.published += 1
+
+
+def replay(bag: str | Path, options: ReplayOptions, log: Callable[[str], None] = print) -> int:
+    """Run a replay to the end (or forever with ``loop``); exit status 0."""
+    rclpy.init(args=[])
+    node = rclpy.create_node("wais_replay")
+    try:
+        player = Replayer(node, Path(bag), options)
+        player.wait_for_subscribers()
+        log(f"replaying {len(player.topics)} topics of {bag} at {options.rate}x")
+        while True:
+            player.play_once()
+            if not options.loop:
+                break
+        # Let reliable subscribers take the last messages before the publishers go away.
+        time.sleep(0.5)
+        log(f"replayed {player.published} messages")
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
