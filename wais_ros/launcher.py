@@ -13,6 +13,7 @@ from pathlib import Path
 
 from wais_ros.config import read_params_file
 from wais_ros.errors import WaisError
+from wais_ros.resources import ResourceSampler
 
 NODES = ("csi_node", "processing_node", "wifi_graph_node")
 STOP_TIMEOUT_S = 15.0
@@ -49,9 +50,14 @@ def launch(
     nodes: list[str] | None = None,
     composed: bool = False,
     ros_args: list[str] | None = None,
+    resources: str | Path | None = None,
     log: Callable[[str], None] = print,
 ) -> int:
-    """Run the nodes until a signal (exit 0 if all stopped cleanly) or until one dies (exit 1)."""
+    """Run the nodes until a signal (exit 0 if all stopped cleanly) or until one dies (exit 1).
+
+    With ``resources``, each node's CPU share and RSS are sampled once a second and written
+    there as JSON when the nodes stop.
+    """
     params = Path(params)
     nodes = list(nodes or NODES)
     unknown = [n for n in nodes if n not in NODES]
@@ -69,8 +75,13 @@ def launch(
     previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
     procs = {name: subprocess.Popen(argv) for name, argv in commands.items()}
     log(f"started {', '.join(f'{n} (pid {p.pid})' for n, p in procs.items())}")
+    sampler = ResourceSampler({n: p.pid for n, p in procs.items()}) if resources else None
+    next_sample = time.monotonic() + 1.0
     try:
         while not stopping:
+            if sampler is not None and time.monotonic() >= next_sample:
+                sampler.sample()
+                next_sample += 1.0
             dead = {n: p.returncode for n, p in procs.items() if p.poll() is not None}
             if dead:
                 for name, status in dead.items():
@@ -82,6 +93,8 @@ def launch(
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        if sampler is not None:
+            sampler.trace.save(resources)
     failed = {n: p.returncode for n, p in procs.items() if p.returncode != 0}
     for name, status in failed.items():
         log(f"{name} stopped with status {status}")

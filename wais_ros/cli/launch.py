@@ -17,10 +17,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--composed", action="store_true", help="all nodes in one process on one executor"
     )
+    p.add_argument(
+        "--resources", metavar="FILE", help="sample each node's CPU and memory into FILE (JSON)"
+    )
     p.add_argument("ros_args", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     ros_args = args.ros_args[1:] if args.ros_args[:1] == ["--"] else args.ros_args
-    return launch(args.params, args.nodes, args.composed, ros_args)
+    return launch(args.params, args.nodes, args.composed, ros_args, args.resources)

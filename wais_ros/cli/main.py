@@ -13,6 +13,7 @@ SUBCOMMANDS: list[str] = [
     "replay",
     "record",
     "launch",
+    "run",
 ]
 
 

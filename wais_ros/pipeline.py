@@ -1,0 +1,183 @@
+"""``wais run``: the whole pipeline offline, in one process, deterministic.
+
+The same algorithm objects as the nodes (``BearingEstimator``, ``WifiGraph``) are called in the
+recording's time order, exactly as the nodes call them from their callbacks, so the offline and
+online paths give the same answer. Recorded bearings are used when a recording has no CSI.
+"""
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from tqdm import tqdm
+
+from processing_node.config import ProcessingConfig
+from processing_node.estimator import BearingEstimator
+from wais_ros.bags.io import BagWriter, read_messages, topics_of
+from wais_ros.bags.kit import RosbagsKit
+from wais_ros.config import load_config
+from wais_ros.errors import WaisError
+from wais_ros.measurements import BearingMeasurement
+from wais_ros.messages import (
+    ap_map_msg,
+    bearing_from_msg,
+    bearing_msg,
+    bearing_quality_msg,
+    frame_from_wifi,
+    odometry_from_msg,
+    odometry_msg,
+    path_msg,
+    tf_msg,
+)
+from wais_ros.time import NS_PER_S
+from wifi_graph_node.config import GraphConfig
+from wifi_graph_node.graph import WifiGraph
+
+#: How often (recording time) the smoothed path and the AP map are written.
+SNAPSHOT_PERIOD_NS = 5 * NS_PER_S
+SUMMARY_FILE = "run.json"
+
+
+@dataclass
+class RunSummary:
+    """What a run did and what it cost; written as ``OUT/run.json``."""
+
+    frames: int = 0
+    bearings: int = 0
+    odometry: int = 0
+    corrected: int = 0
+    recording_s: float = 0.0
+    wall_s: float = 0.0
+    bearing_cpu_s: float = 0.0
+    graph_cpu_s: float = 0.0
+    bearings_from: str = "csi"
+    counters: dict[str, dict[str, int]] = field(default_factory=dict)
+
+    @property
+    def speedup(self) -> float:
+        """How many times faster than real time the run went."""
+        return self.recording_s / self.wall_s if self.wall_s > 0 else float("inf")
+
+
+class _Outputs:
+    """Writes the pipeline's outputs in the topics and types the nodes publish."""
+
+    def __init__(self, writer: BagWriter, graph_config: GraphConfig) -> None:
+        self.writer, self.kit, self.config = writer, RosbagsKit(), graph_config
+
+    def bearing(self, b: BearingMeasurement) -> None:
+        self.writer.write("/bearing", "rf_msgs/msg/Bearing", b.stamp_ns, bearing_msg(self.kit, b))
+        quality = bearing_quality_msg(self.kit, b)
+        self.writer.write("/bearing/quality", "rf_msgs/msg/BearingQuality", b.stamp_ns, quality)
+
+    def corrected(self, graph: WifiGraph, corrected, stamp_ns: int) -> None:
+        self.writer.write(
+            "/wais/odometry", "nav_msgs/msg/Odometry", stamp_ns, odometry_msg(self.kit, corrected)
+        )
+        tf = tf_msg(self.kit, [graph.map_to_odom(stamp_ns)])
+        self.writer.write("/tf", "tf2_msgs/msg/TFMessage", stamp_ns, tf)
+
+    def snapshot(self, graph: WifiGraph, stamp_ns: int) -> None:
+        frame = self.config.map_frame
+        self.writer.write(
+            "/wais/path",
+            "nav_msgs/msg/Path",
+            stamp_ns,
+            path_msg(self.kit, stamp_ns, frame, graph.path()),
+        )
+        aps = ap_map_msg(self.kit, stamp_ns, frame, graph.access_points())
+        self.writer.write("/wais/access_points", "rf_msgs/msg/AccessPointMap", stamp_ns, aps)
+
+
+def run_pipeline(
+    bag: str | Path,
+    params: str | Path | None,
+    out: str | Path,
+    storage: str = "mcap",
+    progress: bool = True,
+    log: Callable[[str], None] = print,
+) -> RunSummary:
+    """Run bearings and the Wi-Fi graph over a recording; write the outputs to ``out``."""
+    processing_config = load_config(ProcessingConfig, params, "processing_node")
+    graph_config = load_config(GraphConfig, params, "wifi_graph_node")
+    available = topics_of(bag)
+    csi_topic, odom_topic = processing_config.csi_topic, graph_config.odom_topic
+    if odom_topic not in available:
+        raise WaisError(f"{bag} has no odometry on {odom_topic} (it has: {', '.join(available)})")
+    summary = RunSummary()
+    bearing_topics = [t for t in (graph_config.bearing_topic, "/aoa") if t in available]
+    if csi_topic in available:
+        inputs = [csi_topic, odom_topic]
+    elif bearing_topics:
+        inputs = [bearing_topics[0], odom_topic]
+        summary.bearings_from = bearing_topics[0]
+        log(f"{bag} has no {csi_topic}: using its recorded bearings on {bearing_topics[0]}")
+    else:
+        raise WaisError(f"{bag} has neither CSI on {csi_topic} nor bearings to use")
+
+    estimator = BearingEstimator(processing_config, log=log)
+    graph = WifiGraph(graph_config, log=log)
+    wall0 = time.perf_counter()
+    first = last = None
+    next_snapshot = None
+    with BagWriter(out, storage) as writer:
+        outputs = _Outputs(writer, graph_config)
+        messages = read_messages(bag, inputs)
+        for m in tqdm(messages, desc="wais run", unit="msg", disable=not progress):
+            first = m.stamp_ns if first is None else first
+            last = m.stamp_ns
+            if m.topic == odom_topic:
+                summary.odometry += 1
+                t0 = time.process_time()
+                corrected = graph.add_odometry(odometry_from_msg(m.msg))
+                summary.graph_cpu_s += time.process_time() - t0
+                if corrected is not None:
+                    summary.corrected += 1
+                    outputs.corrected(graph, corrected, corrected.stamp_ns)
+                    if next_snapshot is None or corrected.stamp_ns >= next_snapshot:
+                        outputs.snapshot(graph, corrected.stamp_ns)
+                        next_snapshot = corrected.stamp_ns + SNAPSHOT_PERIOD_NS
+                continue
+            if m.topic == csi_topic:
+                summary.frames += 1
+                try:
+                    frame = frame_from_wifi(m.msg)
+                except ValueError:
+                    estimator.counters.drop("malformed_wifi")
+                    continue
+                t0 = time.process_time()
+                bearings = estimator.add(frame)
+                summary.bearing_cpu_s += time.process_time() - t0
+            else:
+                try:
+                    bearings = [bearing_from_msg(m.msg)]
+                except ValueError:
+                    graph.counters.drop("malformed_bearing")
+                    continue
+            for b in bearings:
+                summary.bearings += 1
+                if summary.bearings_from == "csi":
+                    outputs.bearing(b)
+                t0 = time.process_time()
+                graph.add_bearing(b)
+                summary.graph_cpu_s += time.process_time() - t0
+        if last is not None:
+            outputs.snapshot(graph, last)
+    summary.wall_s = time.perf_counter() - wall0
+    summary.recording_s = 0.0 if first is None else (last - first) / NS_PER_S
+    summary.counters = {
+        "processing_node": estimator.counters.snapshot(),
+        "wifi_graph_node": graph.counters.snapshot(),
+    }
+    (Path(out) / SUMMARY_FILE).write_text(json.dumps(asdict(summary), indent=2) + "\n")
+    return summary
+
+
+def read_summary(out: str | Path) -> RunSummary | None:
+    """The summary a run wrote, if any."""
+    path = Path(out) / SUMMARY_FILE
+    if not path.exists():
+        return None
+    return RunSummary(**json.loads(path.read_text()))
