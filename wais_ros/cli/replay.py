@@ -16,6 +16,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--rate", type=float, default=1.0, help="speed relative to recorded time")
     p.add_argument("--loop", action="store_true", help="start again at the end")
     p.add_argument("--start", type=float, default=0.0, metavar="S", help="skip the first S s")
+    p.add_argument("--duration", type=float, metavar="S", help="play only S s (from --start)")
     p.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
     p.add_argument(
         "--remap", nargs="+", type=_remap, default=[], metavar="FROM:=TO", help="rename topics"
@@ -38,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
         rate=args.rate,
         loop=args.loop,
         start_s=args.start,
+        duration_s=args.duration,
         topics=args.topics,
         remap=dict(args.remap),
         clock_hz=args.clock,

@@ -27,6 +27,7 @@ class ReplayOptions:
     rate: float = 1.0
     loop: bool = False
     start_s: float = 0.0
+    duration_s: float | None = None
     topics: list[str] | None = None
     remap: dict[str, str] = field(default_factory=dict)
     clock_hz: float = 100.0
@@ -80,6 +81,8 @@ class Replayer:
     def play_once(self) -> None:
         """Publish every message once, paced by its recorded timestamp."""
         rate, start_offset = self.options.rate, round(self.options.start_s * NS_PER_S)
+        duration = self.options.duration_s
+        end = None if duration is None else round(duration * NS_PER_S)
         clock_period = 1.0 / self.options.clock_hz if self.options.clock_hz else None
         first = None
         wall0 = time.monotonic()
@@ -89,6 +92,8 @@ class Replayer:
                 first = stamp + start_offset
             if stamp < first:
                 continue
+            if end is not None and stamp - first > end:
+                break
             due = wall0 + (stamp - first) / NS_PER_S / rate
             while True:
                 now = time.monotonic()
