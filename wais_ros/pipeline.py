@@ -32,6 +32,7 @@ from wais_ros.messages import (
     tf_msg,
 )
 from wais_ros.time import NS_PER_S
+from wifi_graph_node.batch import batch_optimum
 from wifi_graph_node.config import GraphConfig
 from wifi_graph_node.graph import WifiGraph
 
@@ -52,6 +53,7 @@ class RunSummary:
     wall_s: float = 0.0
     bearing_cpu_s: float = 0.0
     graph_cpu_s: float = 0.0
+    batch_cpu_s: float = 0.0
     bearings_from: str = "csi"
     counters: dict[str, dict[str, int]] = field(default_factory=dict)
 
@@ -79,6 +81,12 @@ class _Outputs:
         tf = tf_msg(self.kit, [graph.map_to_odom(stamp_ns)])
         self.writer.write("/tf", "tf2_msgs/msg/TFMessage", stamp_ns, tf)
 
+    def batch(self, graph: WifiGraph, stamp_ns: int) -> None:
+        """The batch optimum over the whole graph, for comparison (not a real-time output)."""
+        result = batch_optimum(graph)
+        path = path_msg(self.kit, stamp_ns, self.config.map_frame, result.path)
+        self.writer.write("/wais/batch/path", "nav_msgs/msg/Path", stamp_ns, path)
+
     def snapshot(self, graph: WifiGraph, stamp_ns: int) -> None:
         frame = self.config.map_frame
         self.writer.write(
@@ -97,9 +105,14 @@ def run_pipeline(
     out: str | Path,
     storage: str = "mcap",
     progress: bool = True,
+    batch: bool = True,
     log: Callable[[str], None] = print,
 ) -> RunSummary:
-    """Run bearings and the Wi-Fi graph over a recording; write the outputs to ``out``."""
+    """Run bearings and the Wi-Fi graph over a recording; write the outputs to ``out``.
+
+    With ``batch``, the Levenberg-Marquardt optimum of the final graph is written too
+    (``/wais/batch/path``), as the bar the real-time estimate is measured against.
+    """
     processing_config = load_config(ProcessingConfig, params, "processing_node")
     graph_config = load_config(GraphConfig, params, "wifi_graph_node")
     available = topics_of(bag)
@@ -165,7 +178,11 @@ def run_pipeline(
                 summary.graph_cpu_s += time.process_time() - t0
         if last is not None:
             outputs.snapshot(graph, last)
-    summary.wall_s = time.perf_counter() - wall0
+        summary.wall_s = time.perf_counter() - wall0  # the real-time pipeline, without the batch
+        if last is not None and batch:
+            t0 = time.process_time()
+            outputs.batch(graph, last)
+            summary.batch_cpu_s = time.process_time() - t0
     summary.recording_s = 0.0 if first is None else (last - first) / NS_PER_S
     summary.counters = {
         "processing_node": estimator.counters.snapshot(),
@@ -173,6 +190,31 @@ def run_pipeline(
     }
     (Path(out) / SUMMARY_FILE).write_text(json.dumps(asdict(summary), indent=2) + "\n")
     return summary
+
+
+def estimate_bearings(
+    bag: str | Path, config: ProcessingConfig, duration_s: float | None = None
+) -> tuple[list[BearingMeasurement], float, int]:
+    """Bearings alone from a recording's CSI (its first ``duration_s``): bearings, CPU s, frames.
+
+    For comparing bearing algorithms on the same CSI without running the graph.
+    """
+    estimator = BearingEstimator(config, log=lambda _: None)
+    bearings: list[BearingMeasurement] = []
+    cpu, frames, first = 0.0, 0, None
+    for m in read_messages(bag, [config.csi_topic]):
+        first = m.stamp_ns if first is None else first
+        if duration_s is not None and m.stamp_ns - first > duration_s * NS_PER_S:
+            break
+        try:
+            frame = frame_from_wifi(m.msg)
+        except ValueError:
+            continue
+        frames += 1
+        t0 = time.process_time()
+        bearings.extend(estimator.add(frame))
+        cpu += time.process_time() - t0
+    return bearings, cpu, frames
 
 
 def read_summary(out: str | Path) -> RunSummary | None:

@@ -16,13 +16,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="output recording to create")
     p.add_argument("--storage", choices=["mcap", "sqlite3"], default="mcap")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--no-batch", action="store_true", help="skip the batch optimum (/wais/batch/path)"
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from wais_ros.pipeline import run_pipeline
 
-    summary = run_pipeline(args.bag, args.params, args.out, args.storage, not args.quiet)
+    summary = run_pipeline(
+        args.bag, args.params, args.out, args.storage, not args.quiet, not args.no_batch
+    )
     print(
         f"{summary.frames} CSI frames -> {summary.bearings} bearings; {summary.odometry} odometry "
         f"-> {summary.corrected} corrected poses; {summary.recording_s:.0f} s of recording in "
