@@ -1,0 +1,204 @@
+"""Frame assembly: the (core, stream) packets of one received frame -> one :class:`CsiFrame`.
+
+A frame is the group of packets with the same transmitter MAC and sequence number (FACTS.md
+s.4). The radio sends them back to back, so a frame is closed when
+
+- it holds as many (core, stream) pairs as this transmitter's fullest frame so far (complete),
+- a packet of another sequence number, or a second packet of a pair it holds, arrives from the
+  same transmitter (the radio has moved on), or
+- ``timeout_ns`` has passed since its first packet (by packet stamps, so a replay ends up with
+  the same frames as the live run).
+
+Frames closed with fewer pairs than the fullest one are published too, counted ``incomplete``.
+The CSI is the WiROS 4x4 layout (INTERFACE.md, FACTS.md s.3): ``(n_sub, 4 rx, 4 tx)``, zeros for
+pairs not received, stamped with the receive time of the frame's first packet.
+"""
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from csi_node.nexmon import PacketBatch
+from wais_ros.counters import Counters
+from wais_ros.measurements import CsiFrame
+
+N_RX = 4
+N_TX = 4
+_NEVER = 1 << 63
+
+
+@dataclass(slots=True)
+class _Pending:
+    stamp_ns: int
+    txmac: bytes
+    seq: int
+    chan: int
+    bw: int
+    rssi: int
+    fc: int
+    ap_id: int
+    pairs: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)
+
+
+@dataclass
+class FrameFilter:
+    """Which frames to keep: transmitter MACs and centre channels (empty = all)."""
+
+    macs: frozenset[bytes] = frozenset()
+    channels: frozenset[int] = frozenset()
+
+    def passes(self, txmac: bytes, chan: int) -> str | None:
+        """None when kept, else the drop reason."""
+        if self.macs and txmac not in self.macs:
+            return "mac_not_allowed"
+        if self.channels and chan not in self.channels:
+            return "channel_not_allowed"
+        return None
+
+
+class FrameAssembler:
+    """Groups decoded packets into frames; one pending frame per transmitter."""
+
+    def __init__(
+        self,
+        counters: Counters,
+        timeout_ns: int,
+        rx_id: str = "",
+        frame_id: str = "",
+        frame_filter: FrameFilter | None = None,
+    ) -> None:
+        self.counters = counters
+        self.timeout_ns = int(timeout_ns)
+        self.rx_id = rx_id
+        self.frame_id = frame_id
+        self.filter = frame_filter or FrameFilter()
+        self._pending: dict[bytes, _Pending] = {}
+        self._fullest: dict[bytes, int] = {}
+        self._ap_ids: dict[bytes, int] = {}
+        #: per transmitter: sequence number and pairs of the last frame closed
+        self._closed: dict[bytes, tuple[int, set[tuple[int, int]]]] = {}
+        self._msg_id = 0
+        self._next_expiry = _NEVER
+
+    def ap_id(self, txmac: bytes) -> int:
+        """A small id per transmitter, by first appearance (stable for a given input)."""
+        ap_id = self._ap_ids.get(txmac)
+        if ap_id is None:
+            ap_id = len(self._ap_ids) % 256
+            self._ap_ids[txmac] = ap_id
+        return ap_id
+
+    def add(self, batch: PacketBatch) -> list[CsiFrame]:
+        """Add decoded packets in arrival order; returns the frames they close, in order."""
+        return list(self.stream(batch))
+
+    def stream(self, batch: PacketBatch) -> Iterator[CsiFrame]:
+        """As :meth:`add`, yielding each frame as it closes.
+
+        For readers of whole captures: a consumer that drops each frame before taking the
+        next lets the next frame reuse its memory (64 KB each) instead of fresh pages.
+        """
+        filtering = bool(self.filter.macs or self.filter.channels)
+        for i, (stamp, mac, seq, chan) in enumerate(
+            zip(batch.stamp_ns, batch.txmac, batch.seq, batch.chan, strict=True)
+        ):
+            if self._pending and stamp > self._next_expiry:
+                yield from self.expire(stamp)
+            if filtering:
+                reason = self.filter.passes(mac, chan)
+                if reason is not None:
+                    self.counters.drop(reason)
+                    continue
+            pair = (batch.core[i], batch.stream[i])
+            last = self._closed.get(mac)
+            if last is not None and last[0] == seq and self._is_late(mac, pair):
+                continue
+            pending = self._pending.get(mac)
+            if pending is None and self._fullest.get(mac) == 1:
+                # one (core, stream) per frame, as single-antenna radios send: no grouping
+                pending = _Pending(
+                    stamp, mac, seq, chan, batch.bw, batch.rssi[i], batch.fc[i], self.ap_id(mac)
+                )
+                pending.pairs[pair] = batch.csi[i]
+                yield self._close(pending)
+                continue
+            if pending is not None and (
+                pending.seq != seq or pair in pending.pairs or pending.bw != batch.bw
+            ):
+                yield self._close(self._pending.pop(mac))
+                pending = None
+            if pending is None:
+                pending = _Pending(
+                    stamp, mac, seq, chan, batch.bw, batch.rssi[i], batch.fc[i], self.ap_id(mac)
+                )
+                self._pending[mac] = pending
+                self._next_expiry = min(self._next_expiry, stamp + self.timeout_ns)
+            pending.pairs[pair] = batch.csi[i]
+            if len(pending.pairs) >= self._fullest.get(mac, N_RX * N_TX + 1):
+                yield self._close(self._pending.pop(mac))
+
+    def _is_late(self, mac: bytes, pair: tuple[int, int]) -> bool:
+        """A packet of the frame this transmitter last completed: the frame was closed too early.
+
+        The fullest frame seen so far had fewer pairs than the radio sends; learn the larger
+        count and count the packet as a late drop.
+        """
+        closed = self._closed[mac]
+        if pair in closed[1]:
+            return False
+        closed[1].add(pair)
+        self._fullest[mac] = max(self._fullest.get(mac, 0), len(closed[1]))
+        self.counters.drop("late_packet")
+        return True
+
+    def expire(self, now_ns: int) -> list[CsiFrame]:
+        """Frames whose first packet is more than the timeout older than ``now_ns``."""
+        limit = now_ns - self.timeout_ns
+        old = sorted((p.stamp_ns, mac) for mac, p in self._pending.items() if p.stamp_ns < limit)
+        frames = [self._close(self._pending.pop(mac)) for _, mac in old]
+        self._next_expiry = min(
+            (p.stamp_ns + self.timeout_ns for p in self._pending.values()), default=_NEVER
+        )
+        return frames
+
+    def flush(self) -> list[CsiFrame]:
+        """Every pending frame (end of a recording), oldest first."""
+        pending = sorted(self._pending.values(), key=lambda p: p.stamp_ns)
+        self._pending.clear()
+        return [self._close(p) for p in pending]
+
+    def _close(self, p: _Pending) -> CsiFrame:
+        """The frame of a group that is done (complete or not), counted.
+
+        Its CSI is its own Fortran-ordered 4x4 block: each (rx, tx) column is one contiguous
+        run, as ``Wifi`` stores it, so the message copy is one view. One 64 KB block per frame
+        (not one per batch), so frames a consumer has dropped hand their memory on.
+        """
+        n_pairs = len(p.pairs)
+        if n_pairs < self._fullest.get(p.txmac, 0):
+            self.counters.count("frames_incomplete")
+        else:
+            self._fullest[p.txmac] = n_pairs
+        self._closed[p.txmac] = (p.seq, set(p.pairs))
+        n_sub = next(iter(p.pairs.values())).shape[0]
+        csi = np.zeros((n_sub, N_RX, N_TX), dtype=np.complex128, order="F")
+        for (core, stream), values in p.pairs.items():
+            csi[:, core, stream] = values
+        self.counters.count("frames")
+        msg_id = self._msg_id
+        self._msg_id = (msg_id + 1) % (1 << 32)
+        return CsiFrame(
+            stamp_ns=p.stamp_ns,
+            txmac=p.txmac,
+            chan=p.chan,
+            bw=p.bw,
+            csi=csi,
+            rssi=p.rssi,
+            seq=p.seq,
+            ap_id=p.ap_id,
+            fc=p.fc,
+            rx_id=self.rx_id,
+            msg_id=msg_id,
+            frame_id=self.frame_id,
+        )
