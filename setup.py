@@ -13,6 +13,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/wais_ros"]),
         ("share/wais_ros", ["package.xml"]),
         ("share/wais_ros/config", glob("config/*.yaml")),
+        ("share/wais_ros/config/scenarios", glob("config/scenarios/*.yaml")),
         ("share/wais_ros/launch", glob("launch/*.launch.py")),
     ]
 )

@@ -1,0 +1,1 @@
+"""Tests of the simulator (wais_ros.sim)."""

@@ -1,0 +1,118 @@
+"""Where a simulated recording goes: a rosbag2 directory or a WAIS-style ROS 1 ``.bag``.
+
+Both are written through the same message kit interface as everything else, so the messages are
+built by ``wais_ros.messages`` alone. Beside the recording goes the params file a user needs to
+run the pipeline on it.
+"""
+
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import yaml
+from rosbags.rosbag1 import Writer as Ros1Writer
+
+from wais_ros.bags.io import STORAGES, BagWriter
+from wais_ros.bags.kit import RosbagsKit
+from wais_ros.bags.types import ros1_typestore
+from wais_ros.errors import WaisError
+from wais_ros.sim.scenario import Scenario
+
+
+class Ros1Kit(RosbagsKit):
+    """Builds ROS 1 (Noetic) messages: the same fields, plus the sequence number of headers."""
+
+    def __init__(self) -> None:
+        super().__init__(ros1_typestore())
+
+    def new(self, msgtype: str, **fields: Any) -> Any:
+        if msgtype == "std_msgs/msg/Header":
+            fields.setdefault("seq", 0)
+        return super().new(msgtype, **fields)
+
+
+class _Ros1BagWriter:
+    """A ROS 1 ``.bag`` with the same ``write(topic, msgtype, stamp_ns, msg)`` as BagWriter."""
+
+    def __init__(self, path: Path) -> None:
+        if path.exists():
+            raise WaisError(f"output already exists: {path}")
+        self.path = path
+        self.store = ros1_typestore()
+        self._writer = Ros1Writer(path)
+        self._connections: dict[str, Any] = {}
+
+    def __enter__(self) -> "_Ros1BagWriter":
+        self._writer.open()
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self._writer.close()
+
+    def write(self, topic: str, msgtype: str, stamp_ns: int, msg: Any) -> None:
+        conn = self._connections.get(topic)
+        if conn is None:
+            conn = self._writer.add_connection(topic, msgtype, typestore=self.store)
+            self._connections[topic] = conn
+        self._writer.write(conn, int(stamp_ns), self.store.serialize_ros1(msg, msgtype))
+
+
+def output_paths(out: str | Path, ros1: bool) -> tuple[Path, Path]:
+    """``(recording, params file)``: ``BAG/`` and ``BAG/params.yaml``, or ``X.bag`` and
+    ``X.params.yaml`` beside it for ROS 1."""
+    out = Path(out)
+    if not ros1:
+        return out, out / "params.yaml"
+    if out.suffix != ".bag":
+        out = out.with_name(out.name + ".bag")
+    return out, out.with_name(out.stem + ".params.yaml")
+
+
+def open_recording(path: Path, storage: str, ros1: bool) -> tuple[Any, RosbagsKit]:
+    """A writer (a context manager with ``write``) and the kit that builds its messages."""
+    if ros1:
+        return _Ros1BagWriter(path), Ros1Kit()
+    if storage not in STORAGES:
+        raise WaisError(f"unknown storage '{storage}' (use mcap or sqlite3)")
+    writer = BagWriter(path, storage=storage)
+    return writer, RosbagsKit(writer.store)
+
+
+def params_for(scenario: Scenario) -> dict:
+    """The parameters the pipeline needs for this scenario's radio (existing names only)."""
+    radio = scenario.radio
+    return {
+        "csi_node": {"ros__parameters": {"rx_id": radio.rx_id}},
+        "processing_node": {
+            "ros__parameters": {
+                "rx_position": [float(v) for v in radio.rx_position],
+                "chip_quirks": radio.chip_quirks,
+                "rssi_threshold": float(radio.rssi_threshold),
+            }
+        },
+        "wifi_graph_node": {
+            "ros__parameters": {"radio_pose": [float(v) for v in radio.radio_pose]}
+        },
+    }
+
+
+def write_params(path: Path, scenario: Scenario, seed: int) -> None:
+    """The params file for running the pipeline on the recording (ROS 2 --params-file YAML)."""
+    calibrated = "calibrated" if scenario.radio.hardware_seed is None else "UNCALIBRATED"
+    head = (
+        f"# Parameters for the simulated recording of scenario '{scenario.name}' (seed {seed}).\n"
+        f"# The radio is {calibrated}"
+        + (
+            ": add processing_node compensation_dir from `wais calibrate`.\n"
+            if scenario.radio.hardware_seed is not None
+            else ".\n"
+        )
+    )
+    path.write_text(
+        head + yaml.safe_dump(params_for(scenario), sort_keys=False, default_flow_style=None)
+    )
