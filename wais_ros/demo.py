@@ -19,7 +19,12 @@ from wais_ros.cli.main import main as wais
 from wais_ros.config import load_config
 from wais_ros.errors import WaisError
 from wais_ros.evaluation.bearings import bearing_errors_deg
-from wais_ros.evaluation.plots import plot_bearing_cdf, plot_error_over_time, plot_trajectories
+from wais_ros.evaluation.plots import (
+    plot_bearing_cdf,
+    plot_error_over_time,
+    plot_trajectories,
+    scenario_walls,
+)
 from wais_ros.evaluation.report import evaluate, read_reference, read_run
 from wais_ros.pipeline import estimate_bearings, run_pipeline
 
@@ -78,7 +83,7 @@ def demo(out_dir: Path, seed: int = 1, bearing_window_s: float = 180.0) -> int:
     _step("3/5 wais run: bearings + Wi-Fi graph over the whole recording")
     summary = run_pipeline(office, params, run_dir)
     run, reference = read_run(run_dir), read_reference(office)
-    figures = evaluate(run, reference)
+    figures = evaluate(run, reference, summary.hop_s)
 
     _step(f"4/5 bearing algorithms on the same CSI (first {bearing_window_s:.0f} s)")
     calibrated = load_config(ProcessingConfig, params, "processing_node")
@@ -101,7 +106,7 @@ def demo(out_dir: Path, seed: int = 1, bearing_window_s: float = 180.0) -> int:
 
     _step("5/5 plots")
     plots.mkdir()
-    plot_trajectories(plots / "trajectories.png", run, reference)
+    plot_trajectories(plots / "trajectories.png", run, reference, scenario_walls("office"))
     plot_error_over_time(plots / "error_over_time.png", run, reference)
     plot_bearing_cdf(plots / "bearing_cdf.png", errors)
 

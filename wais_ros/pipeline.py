@@ -55,6 +55,7 @@ class RunSummary:
     graph_cpu_s: float = 0.0
     batch_cpu_s: float = 0.0
     bearings_from: str = "csi"
+    hop_s: float = 0.5
     counters: dict[str, dict[str, int]] = field(default_factory=dict)
 
     @property
@@ -119,7 +120,7 @@ def run_pipeline(
     csi_topic, odom_topic = processing_config.csi_topic, graph_config.odom_topic
     if odom_topic not in available:
         raise WaisError(f"{bag} has no odometry on {odom_topic} (it has: {', '.join(available)})")
-    summary = RunSummary()
+    summary = RunSummary(hop_s=processing_config.hop_s)
     bearing_topics = [t for t in (graph_config.bearing_topic, "/aoa") if t in available]
     if csi_topic in available:
         inputs = [csi_topic, odom_topic]

@@ -38,6 +38,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--reference", required=True, help="recording with /ground_truth")
     p.add_argument("--json", metavar="FILE", help="write every figure as one JSON object")
     p.add_argument("--plots", metavar="DIR", help="write PNG plots into DIR")
+    p.add_argument(
+        "--scenario", metavar="NAME|YAML", help="draw this scenario's floor plan under the plots"
+    )
     p.add_argument("--tum", metavar="DIR", help="write TUM trajectory files into DIR (for evo)")
     p.add_argument(
         "--resources",
@@ -74,8 +77,8 @@ def run(args: argparse.Namespace) -> int:
     for text in args.require:
         parse_requirement(text)  # malformed bounds fail before the work
     run_data, reference = read_run(args.run), read_reference(args.reference)
-    figures = evaluate(run_data, reference)
     summary = read_summary(args.run)
+    figures = evaluate(run_data, reference, summary.hop_s if summary else 0.5)
     if summary is not None:
         figures["speedup"] = summary.speedup
         figures["bearing_cpu_ms_per_bearing"] = (
@@ -93,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     if args.tum:
         _write_tum(Path(args.tum), run_data, reference)
     if args.plots:
-        _write_plots(Path(args.plots), run_data, reference)
+        _write_plots(Path(args.plots), run_data, reference, args.scenario)
     failures = failed_requirements(figures, args.require)
     for line in failures:
         print(f"wais eval: requirement not met: {line}", file=sys.stderr)
@@ -116,12 +119,18 @@ def _write_tum(folder: Path, run_data, reference) -> None:
     print(f"TUM trajectories written to {folder}")
 
 
-def _write_plots(folder: Path, run_data, reference) -> None:
+def _write_plots(folder: Path, run_data, reference, scenario: str | None) -> None:
     from wais_ros.evaluation.bearings import bearing_errors_deg
-    from wais_ros.evaluation.plots import plot_bearing_cdf, plot_error_over_time, plot_trajectories
+    from wais_ros.evaluation.plots import (
+        plot_bearing_cdf,
+        plot_error_over_time,
+        plot_trajectories,
+        scenario_walls,
+    )
 
     folder.mkdir(parents=True, exist_ok=True)
-    plot_trajectories(folder / "trajectories.png", run_data, reference)
+    walls = scenario_walls(scenario) if scenario else None
+    plot_trajectories(folder / "trajectories.png", run_data, reference, walls)
     plot_error_over_time(folder / "error_over_time.png", run_data, reference)
     if run_data.bearings and reference.access_points:
         errors = bearing_errors_deg(

@@ -13,6 +13,13 @@ from wais_ros.evaluation.trajectory import position_errors
 Walls = list[tuple[tuple[float, float], tuple[float, float]]]
 
 
+def scenario_walls(scenario: str) -> Walls:
+    """The wall segments of a simulator scenario (a shipped name or a YAML file)."""
+    from wais_ros.sim.scenario import load_scenario
+
+    return [(tuple(w.start), tuple(w.end)) for w in load_scenario(scenario).walls]
+
+
 def _xy(samples) -> np.ndarray:
     return np.array([s.position[:2] for s in samples]) if samples else np.zeros((0, 2))
 

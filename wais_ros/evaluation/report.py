@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from wais_ros.bags.io import read_messages, topics_of
 from wais_ros.config import read_params_file
 from wais_ros.errors import WaisError
@@ -53,6 +55,8 @@ class ReferenceData:
     odometry: list[OdometrySample] = field(default_factory=list)
     access_points: list[AccessPointEstimate] = field(default_factory=list)
     radio_pose: list[float] = field(default_factory=lambda: [0.0] * 6)
+    #: stamps of the CSI frames of each AP (for the share of windows that gave a bearing)
+    frame_stamps: dict[bytes, np.ndarray] = field(default_factory=dict)
 
 
 def _key(stamp: Any, txmac: Any) -> tuple[int, bytes]:
@@ -97,14 +101,18 @@ def read_reference(path: str | Path) -> ReferenceData:
     topics = topics_of(path)
     if "/ground_truth" not in topics:
         raise WaisError(f"{path} has no /ground_truth: it cannot serve as a reference")
-    wanted = [t for t in ("/ground_truth", "/odom", "/ground_truth/access_points") if t in topics]
-    for m in read_messages(path, wanted):
-        if m.topic == "/ground_truth":
+    names = ("/ground_truth", "/odom", "/ground_truth/access_points", "/csi")
+    frames: dict[bytes, list[int]] = {}
+    for m in read_messages(path, [t for t in names if t in topics]):
+        if m.topic == "/csi":
+            frames.setdefault(bytes(bytearray(m.msg.txmac)), []).append(m.stamp_ns)
+        elif m.topic == "/ground_truth":
             data.ground_truth.append(odometry_from_msg(m.msg))
         elif m.topic == "/odom":
             data.odometry.append(odometry_from_msg(m.msg))
         else:
             data.access_points = aps_from_map(m.msg)
+    data.frame_stamps = {mac: np.array(stamps) for mac, stamps in frames.items()}
     params = Path(path) / "params.yaml"
     if params.exists():
         graph = read_params_file(params, "wifi_graph_node")
@@ -112,8 +120,8 @@ def read_reference(path: str | Path) -> ReferenceData:
     return data
 
 
-def evaluate(run: RunData, reference: ReferenceData) -> dict[str, Any]:
-    """All figures as one flat dict (INTERFACE.md keys first)."""
+def evaluate(run: RunData, reference: ReferenceData, hop_s: float = 0.5) -> dict[str, Any]:
+    """All figures as one flat dict (INTERFACE.md keys first); ``hop_s`` is the bearing hop."""
     from wais_ros.evaluation.bearings import bearing_figures
 
     figures: dict[str, Any] = dict.fromkeys(INTERFACE_KEYS)
@@ -134,7 +142,14 @@ def evaluate(run: RunData, reference: ReferenceData) -> dict[str, Any]:
         figures.update(ap_errors(run.access_points, reference.access_points))
     if run.bearings and reference.access_points:
         figures.update(
-            bearing_figures(run.bearings, truth, reference.access_points, reference.radio_pose)
+            bearing_figures(
+                run.bearings,
+                truth,
+                reference.access_points,
+                reference.radio_pose,
+                reference.frame_stamps or None,
+                hop_s,
+            )
         )
     return figures
 
