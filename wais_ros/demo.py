@@ -61,8 +61,13 @@ def _fmt(value: float | None, digits: int = 2) -> str:
     return "n/a" if value is None else f"{value:.{digits}f}"
 
 
-def demo(out_dir: Path, seed: int = 1, bearing_window_s: float = 180.0) -> int:
-    """Run the demo into ``out_dir`` (wiped first); print the table; return 0."""
+def demo(
+    out_dir: Path, seed: int = 1, bearing_window_s: float = 180.0, duration_s: float | None = None
+) -> int:
+    """Run the demo into ``out_dir`` (wiped first); print the table; return 0.
+
+    ``duration_s`` shortens the office run (for a quick look; the figures need the full run).
+    """
     start = time.perf_counter()
     shutil.rmtree(out_dir, ignore_errors=True)
     out_dir.mkdir(parents=True)
@@ -70,7 +75,8 @@ def demo(out_dir: Path, seed: int = 1, bearing_window_s: float = 180.0) -> int:
     compensation, run_dir, plots = out_dir / "compensation", out_dir / "run", out_dir / "plots"
 
     _step("1/5 simulating the office (22 min of VIO, 5 APs, uncalibrated radio)")
-    _call(["sim", "--scenario", "office", "--seed", seed, "--out", office])
+    shorter = [] if duration_s is None else ["--duration", duration_s]
+    _call(["sim", "--scenario", "office", "--seed", seed, "--out", office, *shorter])
     _step("2/5 simulating the calibration run and calibrating the radio")
     _call(["sim", "--scenario", "calibration", "--seed", seed, "--out", calibration])
     _call(

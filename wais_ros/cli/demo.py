@@ -17,10 +17,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="S",
         help="seconds of CSI on which the bearing algorithms are compared",
     )
+    p.add_argument(
+        "--duration", type=float, metavar="S", help="shorten the office run to S seconds"
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from wais_ros.demo import demo
 
-    return demo(Path(args.out), args.seed, args.bearing_window)
+    return demo(Path(args.out), args.seed, args.bearing_window, args.duration)
