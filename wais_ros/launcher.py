@@ -26,7 +26,7 @@ def node_commands(
     bin_dir = Path(sys.executable).parent
     tail = ["--ros-args", "--params-file", str(params), *ros_args]
     if composed:
-        argv = [sys.executable, "-m", "wais_ros.ros.composed", *nodes, *tail]
+        argv = [sys.executable, "-m", "wais_ros.ros.entry", "composed", *nodes, *tail]
         return {"composed": argv}
     return {name: [str(bin_dir / name), *tail] for name in nodes}
 

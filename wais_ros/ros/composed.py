@@ -1,7 +1,7 @@
 """The nodes in one process on one executor, as a ROS 2 component container runs them.
 
 For small computers: one Python interpreter, one DDS participant set, one copy of numpy and
-gtsam in memory. ``python -m wais_ros.ros.composed [NODE ...] --ros-args ...``.
+gtsam in memory. ``python -m wais_ros.ros.entry composed [NODE ...] --ros-args ...``.
 """
 
 import sys
@@ -25,8 +25,8 @@ def _node_classes() -> dict[str, type]:
     }
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv if argv is None else argv
+def main() -> int:
+    argv = sys.argv
     split = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
     classes = _node_classes()
     names = argv[1:split] or list(classes)
@@ -48,7 +48,3 @@ def main(argv: list[str] | None = None) -> int:
             close_node(node)
         rclpy.try_shutdown()
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
