@@ -21,3 +21,24 @@ class ProcessingConfig:
     chip_quirks: str = param("none", "'bcm4366c0' applies that chip's empirical corrections")
     csi_topic: str = param("/csi", "topic of the incoming CSI")
     bearing_topic: str = param("/bearing", "topic the bearings are published on")
+    quality_topic: str = param(
+        "/bearing/quality", "topic of the BearingQuality companion of each bearing"
+    )
+    window_s: float = param(1.0, "seconds of an AP's recent CSI per bearing (the paper: 0.5-1)")
+    hop_s: float = param(0.5, "seconds between two bearings of one AP")
+    min_packets: int = param(3, "packets a window needs before it gives a bearing")
+    max_packets: int = param(40, "at most this many recent packets per window (WiROS: 40)")
+    search_min_deg: float = param(
+        -180.0, "lowest bearing searched, degrees (the paper: -160; a ULA uses its half plane)"
+    )
+    search_max_deg: float = param(180.0, "highest bearing searched, degrees (the paper: 160)")
+    coarse_step_deg: float = param(2.0, "grid step of the coarse bearing search, degrees")
+    fine_step_deg: float = param(0.05, "grid step of the fine search around the best, degrees")
+    sigma_min_deg: float = param(3.0, "suggested bearing std at confidence 1, degrees")
+    sigma_max_deg: float = param(45.0, "suggested bearing std when no path dominates, degrees")
+    min_confidence: float = param(
+        0.0, "windows whose confidence (largest eigenvalue share) is below this give no bearing"
+    )
+    dead_antenna_db: float = param(
+        -30.0, "dB below the strongest antenna at which an antenna counts as dead (frame dropped)"
+    )

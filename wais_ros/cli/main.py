@@ -10,10 +10,15 @@ from wais_ros.errors import WaisError
 #: Subcommand modules under ``wais_ros.cli``; each has ``register(subparsers)`` which sets
 #: ``func(args) -> int`` on its parser.
 SUBCOMMANDS: list[str] = [
+    "sim",
     "replay",
     "record",
     "launch",
     "run",
+    "eval",
+    "demo",
+    "ingest",
+    "calibrate",
 ]
 
 
