@@ -105,6 +105,7 @@ def demo(
         err = bearing_errors_deg(
             bearings, reference.ground_truth, reference.access_points, reference.radio_pose
         )
+        err = err[np.isfinite(err)]  # bearings whose truth is unknown
         errors[label] = err
         ms = 1000.0 * cpu_s / len(bearings) if bearings else None
         bearing_rows.append((label, err, ms))

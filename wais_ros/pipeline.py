@@ -10,6 +10,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 from tqdm import tqdm
 
@@ -19,7 +20,7 @@ from wais_ros.bags.io import BagWriter, read_messages, topics_of
 from wais_ros.bags.kit import RosbagsKit
 from wais_ros.config import load_config
 from wais_ros.errors import WaisError
-from wais_ros.measurements import BearingMeasurement
+from wais_ros.measurements import BearingMeasurement, CsiFrame
 from wais_ros.messages import (
     ap_map_msg,
     bearing_from_msg,
@@ -38,6 +39,10 @@ from wifi_graph_node.graph import WifiGraph
 
 #: How often (recording time) the smoothed path and the AP map are written.
 SNAPSHOT_PERIOD_NS = 5 * NS_PER_S
+#: CSI frames are handed to the estimator in chunks this long (recording time): the same
+#: bearings as one by one (``add_batch``), for less CPU. Far below the graph's bearing_delay, so
+#: every bearing still reaches the graph before its deadline, as it does online.
+CSI_CHUNK_NS = NS_PER_S // 4
 SUMMARY_FILE = "run.json"
 
 
@@ -54,7 +59,8 @@ class RunSummary:
     bearing_cpu_s: float = 0.0
     graph_cpu_s: float = 0.0
     batch_cpu_s: float = 0.0
-    bearings_from: str = "csi"
+    #: the topic the bearings came from: CSI computed here, or recorded bearings
+    bearings_from: str = "/csi"
     hop_s: float = 0.5
     counters: dict[str, dict[str, int]] = field(default_factory=dict)
 
@@ -100,6 +106,62 @@ class _Outputs:
         self.writer.write("/wais/access_points", "rf_msgs/msg/AccessPointMap", stamp_ns, aps)
 
 
+class _Chain:
+    """The estimator and the graph, fed one recorded message at a time, as the nodes are."""
+
+    def __init__(self, estimator: BearingEstimator, graph: WifiGraph, outputs: _Outputs) -> None:
+        self.estimator, self.graph, self.outputs = estimator, graph, outputs
+        self.summary = RunSummary(hop_s=estimator.config.hop_s)
+        self.chunk: list[CsiFrame] = []
+        self.next_snapshot: int | None = None
+
+    def odometry(self, msg: Any) -> None:
+        self.summary.odometry += 1
+        t0 = time.process_time()
+        corrected = self.graph.add_odometry(odometry_from_msg(msg))
+        self.summary.graph_cpu_s += time.process_time() - t0
+        if corrected is None:
+            return
+        self.summary.corrected += 1
+        self.outputs.corrected(self.graph, corrected, corrected.stamp_ns)
+        if self.next_snapshot is None or corrected.stamp_ns >= self.next_snapshot:
+            self.outputs.snapshot(self.graph, corrected.stamp_ns)
+            self.next_snapshot = corrected.stamp_ns + SNAPSHOT_PERIOD_NS
+
+    def csi(self, msg: Any) -> None:
+        self.summary.frames += 1
+        try:
+            self.chunk.append(frame_from_wifi(msg))
+        except ValueError:
+            self.estimator.counters.drop("malformed_wifi")
+
+    def recorded_bearing(self, msg: Any) -> None:
+        try:
+            self.bearings([bearing_from_msg(msg)], write=False)
+        except ValueError:
+            self.graph.counters.drop("malformed_bearing")
+
+    def flush_if_due(self, stamp_ns: int) -> None:
+        if self.chunk and stamp_ns - self.chunk[0].stamp_ns >= CSI_CHUNK_NS:
+            self.flush()
+
+    def flush(self) -> None:
+        t0 = time.process_time()
+        bearings = self.estimator.add_batch(self.chunk)
+        self.summary.bearing_cpu_s += time.process_time() - t0
+        self.chunk.clear()
+        self.bearings(bearings, write=True)
+
+    def bearings(self, bearings: list[BearingMeasurement], write: bool) -> None:
+        for b in bearings:
+            self.summary.bearings += 1
+            if write:
+                self.outputs.bearing(b)
+            t0 = time.process_time()
+            self.graph.add_bearing(b)
+            self.summary.graph_cpu_s += time.process_time() - t0
+
+
 def run_pipeline(
     bag: str | Path,
     params: str | Path | None,
@@ -120,14 +182,12 @@ def run_pipeline(
     csi_topic, odom_topic = processing_config.csi_topic, graph_config.odom_topic
     if odom_topic not in available:
         raise WaisError(f"{bag} has no odometry on {odom_topic} (it has: {', '.join(available)})")
-    summary = RunSummary(hop_s=processing_config.hop_s)
     bearing_topics = [t for t in (graph_config.bearing_topic, "/aoa") if t in available]
     if csi_topic in available:
-        inputs = [csi_topic, odom_topic]
+        bearing_input = csi_topic
     elif bearing_topics:
-        inputs = [bearing_topics[0], odom_topic]
-        summary.bearings_from = bearing_topics[0]
-        log(f"{bag} has no {csi_topic}: using its recorded bearings on {bearing_topics[0]}")
+        bearing_input = bearing_topics[0]
+        log(f"{bag} has no {csi_topic}: using its recorded bearings on {bearing_input}")
     else:
         raise WaisError(f"{bag} has neither CSI on {csi_topic} nor bearings to use")
 
@@ -135,48 +195,23 @@ def run_pipeline(
     graph = WifiGraph(graph_config, log=log)
     wall0 = time.perf_counter()
     first = last = None
-    next_snapshot = None
     with BagWriter(out, storage) as writer:
         outputs = _Outputs(writer, graph_config)
-        messages = read_messages(bag, inputs)
+        chain = _Chain(estimator, graph, outputs)
+        summary = chain.summary
+        summary.bearings_from = bearing_input
+        messages = read_messages(bag, [bearing_input, odom_topic])
         for m in tqdm(messages, desc="wais run", unit="msg", disable=not progress):
             first = m.stamp_ns if first is None else first
             last = m.stamp_ns
+            chain.flush_if_due(m.stamp_ns)
             if m.topic == odom_topic:
-                summary.odometry += 1
-                t0 = time.process_time()
-                corrected = graph.add_odometry(odometry_from_msg(m.msg))
-                summary.graph_cpu_s += time.process_time() - t0
-                if corrected is not None:
-                    summary.corrected += 1
-                    outputs.corrected(graph, corrected, corrected.stamp_ns)
-                    if next_snapshot is None or corrected.stamp_ns >= next_snapshot:
-                        outputs.snapshot(graph, corrected.stamp_ns)
-                        next_snapshot = corrected.stamp_ns + SNAPSHOT_PERIOD_NS
-                continue
-            if m.topic == csi_topic:
-                summary.frames += 1
-                try:
-                    frame = frame_from_wifi(m.msg)
-                except ValueError:
-                    estimator.counters.drop("malformed_wifi")
-                    continue
-                t0 = time.process_time()
-                bearings = estimator.add(frame)
-                summary.bearing_cpu_s += time.process_time() - t0
+                chain.odometry(m.msg)
+            elif m.topic == csi_topic:
+                chain.csi(m.msg)
             else:
-                try:
-                    bearings = [bearing_from_msg(m.msg)]
-                except ValueError:
-                    graph.counters.drop("malformed_bearing")
-                    continue
-            for b in bearings:
-                summary.bearings += 1
-                if summary.bearings_from == "csi":
-                    outputs.bearing(b)
-                t0 = time.process_time()
-                graph.add_bearing(b)
-                summary.graph_cpu_s += time.process_time() - t0
+                chain.recorded_bearing(m.msg)
+        chain.flush()
         if last is not None:
             outputs.snapshot(graph, last)
         summary.wall_s = time.perf_counter() - wall0  # the real-time pipeline, without the batch

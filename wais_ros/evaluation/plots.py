@@ -94,7 +94,8 @@ def plot_bearing_cdf(path: Path, errors_deg: dict[str, np.ndarray]) -> Path:
     fig = Figure(figsize=(7, 4.5))
     ax = fig.subplots()
     for label, errors in errors_deg.items():
-        errors = np.sort(np.abs(np.asarray(errors, dtype=np.float64)))
+        errors = np.abs(np.asarray(errors, dtype=np.float64))
+        errors = np.sort(errors[np.isfinite(errors)])  # NaN: no true bearing to compare with
         if errors.size:
             ax.plot(errors, np.arange(1, errors.size + 1) / errors.size, label=label)
     ax.set_xlabel("absolute bearing error (deg)")
