@@ -100,43 +100,53 @@ class FrameAssembler:
         next lets the next frame reuse its memory (64 KB each) instead of fresh pages.
         """
         filtering = bool(self.filter.macs or self.filter.channels)
-        for i, (stamp, mac, seq, chan) in enumerate(
-            zip(batch.stamp_ns, batch.txmac, batch.seq, batch.chan, strict=True)
+        pending_by_mac, fullest, closed = self._pending, self._fullest, self._closed
+        bw = batch.bw
+        n_sub = batch.csi.shape[1]
+        for i, (stamp, mac, seq, chan, pair, values) in enumerate(
+            zip(
+                batch.stamp_ns,
+                batch.txmac,
+                batch.seq,
+                batch.chan,
+                zip(batch.core, batch.stream, strict=True),
+                batch.csi,
+                strict=True,
+            )
         ):
-            if self._pending and stamp > self._next_expiry:
+            if pending_by_mac and stamp > self._next_expiry:
                 yield from self.expire(stamp)
             if filtering:
                 reason = self.filter.passes(mac, chan)
                 if reason is not None:
                     self.counters.drop(reason)
                     continue
-            pair = (batch.core[i], batch.stream[i])
-            last = self._closed.get(mac)
+            last = closed.get(mac)
             if last is not None and last[0] == seq and self._is_late(mac, pair):
                 continue
-            pending = self._pending.get(mac)
-            if pending is None and self._fullest.get(mac) == 1:
+            pending = pending_by_mac.get(mac)
+            if pending is None and fullest.get(mac) == 1:
                 # one (core, stream) per frame, as single-antenna radios send: no grouping
-                pending = _Pending(
-                    stamp, mac, seq, chan, batch.bw, batch.rssi[i], batch.fc[i], self.ap_id(mac)
-                )
-                pending.pairs[pair] = batch.csi[i]
-                yield self._close(pending)
+                closed[mac] = (seq, {pair})
+                csi = np.zeros((n_sub, N_RX, N_TX), dtype=np.complex128, order="F")
+                csi[:, pair[0], pair[1]] = values
+                ap_id = self.ap_id(mac)
+                yield self._frame(stamp, mac, seq, chan, bw, batch.rssi[i], batch.fc[i], ap_id, csi)
                 continue
             if pending is not None and (
-                pending.seq != seq or pair in pending.pairs or pending.bw != batch.bw
+                pending.seq != seq or pair in pending.pairs or pending.bw != bw
             ):
-                yield self._close(self._pending.pop(mac))
+                yield self._close(pending_by_mac.pop(mac))
                 pending = None
             if pending is None:
                 pending = _Pending(
-                    stamp, mac, seq, chan, batch.bw, batch.rssi[i], batch.fc[i], self.ap_id(mac)
+                    stamp, mac, seq, chan, bw, batch.rssi[i], batch.fc[i], self.ap_id(mac)
                 )
-                self._pending[mac] = pending
+                pending_by_mac[mac] = pending
                 self._next_expiry = min(self._next_expiry, stamp + self.timeout_ns)
-            pending.pairs[pair] = batch.csi[i]
-            if len(pending.pairs) >= self._fullest.get(mac, N_RX * N_TX + 1):
-                yield self._close(self._pending.pop(mac))
+            pending.pairs[pair] = values
+            if len(pending.pairs) >= fullest.get(mac, N_RX * N_TX + 1):
+                yield self._close(pending_by_mac.pop(mac))
 
     def _is_late(self, mac: bytes, pair: tuple[int, int]) -> bool:
         """A packet of the frame this transmitter last completed: the frame was closed too early.
@@ -169,12 +179,7 @@ class FrameAssembler:
         return [self._close(p) for p in pending]
 
     def _close(self, p: _Pending) -> CsiFrame:
-        """The frame of a group that is done (complete or not), counted.
-
-        Its CSI is its own Fortran-ordered 4x4 block: each (rx, tx) column is one contiguous
-        run, as ``Wifi`` stores it, so the message copy is one view. One 64 KB block per frame
-        (not one per batch), so frames a consumer has dropped hand their memory on.
-        """
+        """The frame of a group that is done (complete or not), counted."""
         n_pairs = len(p.pairs)
         if n_pairs < self._fullest.get(p.txmac, 0):
             self.counters.count("frames_incomplete")
@@ -185,20 +190,42 @@ class FrameAssembler:
         csi = np.zeros((n_sub, N_RX, N_TX), dtype=np.complex128, order="F")
         for (core, stream), values in p.pairs.items():
             csi[:, core, stream] = values
+        return self._frame(p.stamp_ns, p.txmac, p.seq, p.chan, p.bw, p.rssi, p.fc, p.ap_id, csi)
+
+    def _frame(
+        self,
+        stamp_ns: int,
+        txmac: bytes,
+        seq: int,
+        chan: int,
+        bw: int,
+        rssi: int,
+        fc: int,
+        ap_id: int,
+        csi: np.ndarray,
+    ) -> CsiFrame:
+        """A closed group's :class:`CsiFrame`, counted.
+
+        ``csi`` is the frame's own Fortran-ordered 4x4 block: each (rx, tx) column is one
+        contiguous run, as ``Wifi`` stores it, so the message copy is one view. One 64 KB block
+        per frame (not one per batch), so frames a consumer has dropped hand their memory on.
+        """
         self.counters.count("frames")
         msg_id = self._msg_id
         self._msg_id = (msg_id + 1) % (1 << 32)
+        # positional (a third of the keyword call's cost): CsiFrame's field order, mcs = 0
         return CsiFrame(
-            stamp_ns=p.stamp_ns,
-            txmac=p.txmac,
-            chan=p.chan,
-            bw=p.bw,
-            csi=csi,
-            rssi=p.rssi,
-            seq=p.seq,
-            ap_id=p.ap_id,
-            fc=p.fc,
-            rx_id=self.rx_id,
-            msg_id=msg_id,
-            frame_id=self.frame_id,
+            stamp_ns,
+            txmac,
+            chan,
+            bw,
+            csi,
+            rssi,
+            seq,
+            ap_id,
+            0,
+            fc,
+            self.rx_id,
+            msg_id,
+            self.frame_id,
         )

@@ -28,6 +28,7 @@ value without its per-packet autoscale and integer truncation, so relative magni
 subcarriers, cores and packets are kept. bcm43455c0 and bcm4339 send int16 real, int16 imag.
 """
 
+import threading
 from dataclasses import dataclass
 from functools import cache
 
@@ -115,26 +116,66 @@ def _float_table(mantissa_bits: int, exponent_bits: int) -> np.ndarray:
     return table
 
 
-def unpack_float(words: np.ndarray, mantissa_bits: int, exponent_bits: int) -> np.ndarray:
+#: per thread: the index arrays of the last decode, kept for the next (see :class:`FloatUnpacker`)
+_scratch = threading.local()
+
+
+def _scratch_arrays(size: int) -> tuple[np.ndarray, np.ndarray]:
+    """uint32 ``(3, size)`` and intp ``(2 * size,)`` work arrays of this thread, grown as needed."""
+    words = getattr(_scratch, "words", None)
+    if words is None or words.shape[1] < size:
+        _scratch.words = np.empty((3, size), dtype=np.uint32)
+        _scratch.index = np.empty(2 * size, dtype=np.intp)
+    return _scratch.words, _scratch.index
+
+
+class FloatUnpacker:
     """Packed-float CSI words (uint32 rows) -> complex128 rows, fft-shifted, exactly.
 
     value = (+-I + j*(+-Q)) * 2**(e + nbits + 2**(E-1)), with ``e`` the two's-complement exponent
     (the reference ``unpack_float.c`` scale when its autoscale is off): integers times powers of
     two, so no rounding. The low ``M+E`` bits of a word are the Q field and the exponent, so they
     index the value table as they are; the I field is moved down next to the exponent.
+
+    Memory costs more than the arithmetic here: a fresh array of 128 KB or more comes from
+    ``mmap`` and costs a page fault per 4 KB, on this machine about as much as decoding the
+    256 words in it. So the index arrays (2.5 times the size of the values) are kept per
+    thread from call to call: a batch of 256 packets of 256 bins decodes 3x faster.
     """
-    table = _float_table(mantissa_bits, exponent_bits)
-    w = np.atleast_2d(np.asarray(words, dtype=np.uint32))
-    exponent_mask = np.uint32((1 << exponent_bits) - 1)
-    low = (1 << (mantissa_bits + exponent_bits)) - 1
-    real_index = (w >> np.uint32(mantissa_bits)) & np.uint32(low ^ int(exponent_mask))
-    real_index |= w & exponent_mask
-    imag_index = w & np.uint32(low)
-    out = np.empty((*w.shape, 2), dtype=np.float64)
-    for part, index in ((0, real_index), (1, imag_index)):
-        for src, dst in _fftshift_halves(w.shape[1]):
-            table.take(index[:, src], out=out[:, dst, part], mode="wrap")
-    return out.view(np.complex128)[..., 0].reshape(np.shape(words))
+
+    def __init__(self, mantissa_bits: int, exponent_bits: int) -> None:
+        self.table = _float_table(mantissa_bits, exponent_bits)
+        self.shift = np.uint32(mantissa_bits)
+        self.exponent_mask = np.uint32((1 << exponent_bits) - 1)
+        self.low_mask = np.uint32((1 << (mantissa_bits + exponent_bits)) - 1)
+        self.real_mask = np.uint32(int(self.low_mask) ^ int(self.exponent_mask))
+
+    def __call__(self, words: np.ndarray) -> np.ndarray:
+        w = np.asarray(words, dtype=np.uint32)
+        if w.ndim == 1:
+            return self(w[None])[0]
+        n_rows, n_bins = w.shape
+        size = n_rows * n_bins
+        work, flat_index = _scratch_arrays(size)
+        shifted, real, imag = (a[:size].reshape(n_rows, n_bins) for a in work)
+        half = n_bins // 2  # fft-shift: bin n/2 (the most negative) first
+        shifted[:, : n_bins - half] = w[:, half:]
+        shifted[:, n_bins - half :] = w[:, :half]
+        # interleaved (real, imag) table indices
+        index = flat_index[: 2 * size].reshape(n_rows, n_bins, 2)
+        np.right_shift(shifted, self.shift, out=real)
+        np.bitwise_and(real, self.real_mask, out=real)
+        np.bitwise_and(shifted, self.exponent_mask, out=imag)
+        np.bitwise_or(real, imag, out=index[:, :, 0])
+        np.bitwise_and(shifted, self.low_mask, out=index[:, :, 1])
+        out = np.empty((n_rows, n_bins), dtype=np.complex128)
+        self.table.take(index.reshape(-1), out=out.view(np.float64).reshape(-1), mode="wrap")
+        return out
+
+
+def unpack_float(words: np.ndarray, mantissa_bits: int, exponent_bits: int) -> np.ndarray:
+    """Packed-float words -> complex128 rows, fft-shifted, exactly (see :class:`FloatUnpacker`)."""
+    return FloatUnpacker(mantissa_bits, exponent_bits)(words)
 
 
 def _fftshift_halves(n: int) -> tuple[tuple[slice, slice], tuple[slice, slice]]:
@@ -175,12 +216,28 @@ class PacketBatch:
         return len(self.stamp_ns)
 
 
+#: bytes of decoded CSI per batch (256 packets of 256 bins): bounds the memory of a batch and
+#: of the per-thread scratch of :class:`FloatUnpacker`
+BATCH_CSI_BYTES = 1024 * 1024
+
+
+def rows_per_batch(payload_bytes: int) -> int:
+    """How many payloads of this size one batch decodes (:data:`BATCH_CSI_BYTES`)."""
+    n_words = max(1, (payload_bytes - HEADER_BYTES) // 4)
+    return max(1, BATCH_CSI_BYTES // (16 * n_words))
+
+
 class NexmonDecoder:
     """Decodes batches of Nexmon UDP payloads of one chip; every rejected payload is counted."""
 
     def __init__(self, chip: str, counters: Counters) -> None:
         self.chip = chip_format(chip)
         self.counters = counters
+        self._float = (
+            FloatUnpacker(self.chip.mantissa_bits, self.chip.exponent_bits)
+            if self.chip.packed_float
+            else None
+        )
 
     def decode(self, stamps_ns: list[int], payloads: list[bytes]) -> list[PacketBatch]:
         """The valid packets among ``payloads``, as batches of runs of equal length, in order."""
@@ -190,9 +247,7 @@ class NexmonDecoder:
             if end == len(payloads) or len(payloads[end]) != len(payloads[start]):
                 length = len(payloads[start])
                 rows = np.frombuffer(b"".join(payloads[start:end]), dtype=np.uint8)
-                batch = self.decode_rows(stamps_ns[start:end], rows.reshape(end - start, length))
-                if batch is not None:
-                    batches.append(batch)
+                batches += self.decode_rows(stamps_ns[start:end], rows.reshape(end - start, length))
                 start = end
         return batches
 
@@ -200,7 +255,19 @@ class NexmonDecoder:
         if n:
             self.counters.drop(reason, n)
 
-    def decode_rows(self, stamps_ns: list[int], payloads: np.ndarray) -> PacketBatch | None:
+    def decode_rows(self, stamps_ns: list[int], payloads: np.ndarray) -> list[PacketBatch]:
+        """Payloads of one length (uint8 rows), as batches of :func:`rows_per_batch` rows."""
+        step = rows_per_batch(payloads.shape[1])
+        batches = []
+        for start in range(0, len(payloads), step):
+            batch = self._decode_batch(
+                stamps_ns[start : start + step], payloads[start : start + step]
+            )
+            if batch is not None:
+                batches.append(batch)
+        return batches
+
+    def _decode_batch(self, stamps_ns: list[int], payloads: np.ndarray) -> PacketBatch | None:
         """Payloads of one length (uint8 rows): header checks and CSI decoding, vectorised."""
         n_packets, length = payloads.shape
         self.counters.count("packets", n_packets)
@@ -231,14 +298,10 @@ class NexmonDecoder:
                 return None
             rows = rows[index]
             stamps_ns = [stamps_ns[i] for i in index.tolist()]
-        words = rows["words"]
-        if self.chip.packed_float:
-            csi = unpack_float(words, self.chip.mantissa_bits, self.chip.exponent_bits)
-        else:
-            csi = unpack_int16(words)
         plain = (rows["magic"] == RSSI_MAGIC) & (rows["rssi"] == 0x11) & (rows["fc"] == 0x11)
         conf = rows["csiconf"]
         macs = rows["mac"].tobytes()
+        words = rows["words"]
         self.counters.count("packets_decoded", len(rows))
         return PacketBatch(
             stamp_ns=stamps_ns,
@@ -250,7 +313,7 @@ class NexmonDecoder:
             rssi=np.where(plain, RSSI_UNKNOWN, rows["rssi"]).tolist(),
             fc=np.where(plain, 0, rows["fc"]).tolist(),
             bw=n_words * 5 // 16,
-            csi=csi,
+            csi=self._float(words) if self._float is not None else unpack_int16(words),
         )
 
     def _valid_header(self, rows: np.ndarray) -> np.ndarray:

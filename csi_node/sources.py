@@ -162,8 +162,7 @@ def capture_frames(reader: PcapReader, ingest: CsiIngest) -> Iterator[CsiFrame]:
     :meth:`FrameAssembler.stream`), not under the ingest lock.
     """
     for stamps, rows in reader.batches(DECODE_ROWS):
-        batch = ingest.decoder.decode_rows(stamps, rows)
-        if batch is not None:
+        for batch in ingest.decoder.decode_rows(stamps, rows):
             yield from ingest.assembler.stream(batch)
     yield from ingest.flush()
 

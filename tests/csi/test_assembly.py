@@ -33,7 +33,10 @@ def _frames(packets, **config):
 
 def test_four_cores_make_one_frame_in_wiros_layout():
     packets = [
-        (1000 * MS + core, payload(_words(core + 2), core=core, stream=0, seq=7))
+        (
+            1000 * MS + core,
+            payload(_words(core + 2), core=core, stream=0, seq=7, rssi=-52, fc=0x88),
+        )
         for core in range(4)
     ]
     frames, counters = _frames(packets, rx_id="radio0", frame_id="wifi")
@@ -53,6 +56,7 @@ def test_four_cores_make_one_frame_in_wiros_layout():
         "radio0",
         "wifi",
     )
+    assert (frame.rssi, frame.fc, frame.mcs, frame.ap_id, frame.msg_id) == (-52, 0x88, 0, 0, 0)
     # the Wifi message holds it in Fortran order of (n_sub, n_rows, n_cols)
     msg = wifi_from_frame(RosbagsKit(), frame)
     assert (msg.n_sub, msg.n_rows, msg.n_cols) == (256, 4, 4)

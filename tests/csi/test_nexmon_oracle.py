@@ -1,10 +1,16 @@
 """Our Nexmon decoding against csiread, the reference decoder's port (FACTS.md s.4).
 
-csiread renders the reference ``unpack_float.c``: per packet it scales every word by one power
-of two (autoscale) and truncates towards zero. Our values are exact, so the oracle relation is:
-for each packet there is one integer ``k`` with ``csiread == trunc(ours * 2**k)``, component by
-component, and the same ``k`` for every packet of a capture ("one global scale"). That pins
-every mantissa bit, sign and exponent, including the exponent's two's-complement sign.
+csiread renders nexmon_csi's ``unpack_float.c`` bit for bit. The reference's MEX entry calls
+``unpack_float_acphy(nbits=10, autoscale=1, ...)``: per packet it shifts every word by one power
+of two that puts the largest value in 11 bits and truncates the small words towards zero, so
+its values are not exact (the shared capture: worst packet correlation 0.9999982 against exact
+values). Two oracles follow from that:
+
+- csiread as configured by default (= the reference's output): for each packet one integer
+  ``k`` with ``csiread == trunc(ours * 2**k)``, component by component, the same ``k`` for the
+  whole capture. That pins every mantissa bit, sign and exponent.
+- csiread with its autoscale off (``_autoscale = 0``): the reference's fixed shift ``e + 42``,
+  no truncation, so the issue's figures apply as worded (see :func:`_untruncated_reference`).
 """
 
 import csiread
@@ -13,7 +19,7 @@ import pytest
 
 from csi_node.config import CsiConfig
 from csi_node.ingest import CsiIngest
-from csi_node.nexmon import RSSI_UNKNOWN, NexmonDecoder, unpack_float
+from csi_node.nexmon import HEADER_BYTES, RSSI_UNKNOWN, NexmonDecoder, unpack_float
 from csi_node.pcap import CapturedPacket, PcapReader, write_pcap
 from csi_node.sources import capture_frames
 from tests.csi.packets import CHANSPEC, float_words, payload
@@ -28,12 +34,12 @@ CSIREAD_CHIP = {
 }
 
 
-def _reference(path, chip: str, bw: int, rssi: bool = False):
+def _reference(path, chip: str, bw: int, rssi: bool = False, autoscale: int = 1):
     cls = csiread.NexmonPull46 if rssi else csiread.Nexmon
     data = cls(str(path), chip=CSIREAD_CHIP[chip], bw=bw, if_report=False)
     # csiread leaves the RSSI build's autoscale "undetermined" (off: int32 overflow for large
     # exponents); the reference decoder autoscales, as csiread does for the plain build.
-    data._autoscale = 1
+    data._autoscale = autoscale
     data.read()
     return data
 
@@ -56,31 +62,79 @@ def _correlation(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.abs(np.vdot(a, b)) / np.linalg.norm(a) / np.linalg.norm(b))
 
 
-def test_shared_pcap_decodes_to_csiread_values():
-    reference = _reference(SHARED_PCAP, "bcm4366c0", 80)
+def _shared_frames():
     ingest = CsiIngest(CsiConfig(source="pcap", path=str(SHARED_PCAP)))
-    frames = list(capture_frames(PcapReader(SHARED_PCAP, 5500, ingest.counters), ingest))
+    return list(capture_frames(PcapReader(SHARED_PCAP, 5500, ingest.counters), ingest))
+
+
+#: bcm4366c0 exponent field: 6 bits, two's complement
+_EXPONENT_MIN = -32
+#: csiread's untruncated (autoscale off) int32 holds magnitude * 2**(e + 42) while
+#: e + msb(magnitude) + 42 <= 30
+_INT32_TOP = -12
+
+
+def _untruncated_reference(tmp_path) -> np.ndarray:
+    """csiread's values of every word of the shared capture without truncation, fft-shifted.
+
+    With autoscale off csiread (like the reference) shifts each magnitude left by ``e + 42``
+    into an int32: nothing is truncated, but ``e + msb > -12`` overflows. The capture's words
+    reach ``e + msb = 2`` with exponents down to -19: a span of 21 bits where the int32 leaves
+    20 above the exponent floor of -32. So csiread reads a copy of the capture in which every
+    word's exponent is lowered by 14 (by 13 where 14 would pass -32), and its values are
+    multiplied back by ``2**14`` or ``2**13``: exact powers of two, chosen from the raw words
+    (not from our decoder).
+    """
+    packets = list(PcapReader(SHARED_PCAP, 5500, Counters("t")))
+    words = np.array([np.frombuffer(p[HEADER_BYTES:], dtype="<u4") for _, p in packets])
+    words = words.astype(np.int64)
+    exponent = words & 63
+    exponent = np.where(exponent >= 32, exponent - 64, exponent)
+    magnitudes = ((words >> 18) | (words >> 6)) & 0x7FF  # I and Q fields without their signs
+    msb = np.frexp(magnitudes.astype(np.float64))[1] - 1
+    nonzero = magnitudes != 0
+    lowered = np.where(exponent - 14 >= _EXPONENT_MIN, 14, 13) * nonzero
+    assert (exponent - lowered >= _EXPONENT_MIN).all()
+    assert (exponent + msb - lowered)[nonzero].max() <= _INT32_TOP  # no int32 overflow
+    moved = (words & ~63) | ((exponent - lowered) & 63)
+    copy = tmp_path / "exponents_lowered.pcap"
+    write_pcap(
+        copy,
+        [
+            CapturedPacket(stamp, p[:HEADER_BYTES] + row.astype("<u4").tobytes())
+            for (stamp, p), row in zip(packets, moved, strict=True)
+        ],
+    )
+    reference = _reference(copy, "bcm4366c0", 80, autoscale=0)
+    assert reference.count == len(packets)
+    return np.fft.fftshift(reference.csi * np.ldexp(1.0, lowered), axes=1)
+
+
+def test_shared_pcap_decodes_to_csiread_values(tmp_path):
+    """The issue's figures on every packet, against csiread's untruncated values."""
+    reference = _untruncated_reference(tmp_path)
+    frames = _shared_frames()
+    ours = np.array([f.csi[:, 0, 0] for f in frames])
+    assert ours.shape == reference.shape == (293, 256)
+    for got, want in zip(ours, reference, strict=True):
+        assert _correlation(got, want) >= 0.999999
+    scale = np.abs(np.vdot(ours, reference)) / np.vdot(ours, ours).real  # one, capture-wide
+    error = np.abs(scale * np.abs(ours) - np.abs(reference))
+    assert (error <= 1e-6 * np.abs(reference)).all()
+    assert (np.abs(reference) > 0).sum() > 74_000  # (359 of the 75008 words are zero)
+
+
+def test_shared_pcap_is_the_reference_rendering_of_our_values():
+    """csiread as configured by default = the reference's autoscaled, truncated output."""
+    reference = _reference(SHARED_PCAP, "bcm4366c0", 80)
+    frames = _shared_frames()
     assert len(frames) == reference.count == 293
     ref_csi = np.fft.fftshift(reference.csi, axes=1)  # csiread keeps the radio's bin order
     scales = set()
-    correlations = []
-    n_lossless = 0
     for frame, ref in zip(frames, ref_csi, strict=True):
-        ours = frame.csi[:, 0, 0]
-        k = _assert_reference_rendering(ours, ref)
-        scales.add(k)
-        correlations.append(_correlation(ours, ref))
-        # where the reference's shift loses no bits, the magnitudes agree within 1e-6
-        scaled = np.ldexp(ours.real, k) + 1j * np.ldexp(ours.imag, k)
-        lossless = (scaled.real % 1 == 0) & (scaled.imag % 1 == 0) & (ref != 0)
-        n_lossless += int(lossless.sum())
-        rel = np.abs(np.abs(scaled[lossless]) - np.abs(ref[lossless])) / np.abs(ref[lossless])
-        assert rel.max() <= 1e-6
+        scales.add(_assert_reference_rendering(frame.csi[:, 0, 0], ref))
         assert not frame.csi[:, 1:, :].any() and not frame.csi[:, 0, 1:].any()
-    assert n_lossless > 5000
-    assert len(scales) == 1  # one global scale for the whole capture
-    # csiread's truncation of the small words is the only difference left
-    assert min(correlations) > 0.99999
+    assert len(scales) == 1  # the reference's autoscale picks one shift for the whole capture
     assert [f.seq for f in frames] == (reference.seq >> 4).tolist()
     assert all(f.txmac == bytes(reference.src_addr[0].astype(np.uint8)) for f in frames)
     assert {f.chan for f in frames} == {int(reference.chan_spec[0]) & 0xFF} == {106}
@@ -161,3 +215,16 @@ def test_unpack_float_is_exact_on_every_exponent():
     values = np.fft.ifftshift(unpack_float(words, 12, 6))  # undo its fft-shift of the row
     np.testing.assert_array_equal(values.real, -1234.0 * 2.0 ** (exponents + 42))
     np.testing.assert_array_equal(values.imag, 5.0 * 2.0 ** (exponents + 42))
+
+
+def test_decoded_batches_keep_their_values_when_the_scratch_is_reused():
+    """Each batch owns its values: later decodes (the index arrays are reused) leave them be."""
+    first = unpack_float(
+        float_words(np.full(256, 3), np.full(256, -2), np.zeros(256), 12, 6), 12, 6
+    )
+    before = first.copy()
+    unpack_float(
+        float_words(np.full((300, 256), 7), np.ones((300, 256)), np.zeros((300, 256)), 12, 6), 12, 6
+    )
+    np.testing.assert_array_equal(first, before)
+    assert (first == (3 - 2j) * 2.0**42).all()
