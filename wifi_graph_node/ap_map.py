@@ -1,0 +1,80 @@
+"""AP map persistence (YAML a user can read) and the uncertainty ellipsoid of an AP.
+
+A robot re-entering a known building loads the map at start, so its first bearing already
+corrects it; the map is written on shutdown or on request.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+from scipy.spatial.transform import Rotation
+
+from wais_ros.errors import WaisError
+from wais_ros.measurements import AccessPointEstimate, mac_from_str, mac_to_str
+
+FORMAT = "wais-ros ap map 1"
+
+
+def save_ap_map(path: Path, aps: list[AccessPointEstimate], frame_id: str) -> None:
+    """Write the APs (position, 3x3 covariance, bearings fused) to a YAML file, atomically."""
+    document = {
+        "format": FORMAT,
+        "frame_id": frame_id,
+        "access_points": [
+            {
+                "txmac": mac_to_str(ap.txmac),
+                "position": [float(v) for v in ap.position],
+                "covariance": [float(v) for v in np.asarray(ap.covariance).reshape(9)],
+                "n_bearings": int(ap.n_bearings),
+            }
+            for ap in aps
+        ],
+    }
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(yaml.safe_dump(document, sort_keys=False))
+    tmp.replace(path)
+
+
+def load_ap_map(path: Path) -> list[AccessPointEstimate]:
+    """The APs of a map file; WaisError naming the problem when it cannot be used."""
+    try:
+        document = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise WaisError(f"AP map {path}: cannot read it ({exc})") from None
+    if not isinstance(document, dict) or document.get("format") != FORMAT:
+        raise WaisError(f"AP map {path}: not a '{FORMAT}' file")
+    aps = []
+    for i, entry in enumerate(document.get("access_points") or []):
+        try:
+            txmac = mac_from_str(str(entry["txmac"]))
+            position = np.asarray(entry["position"], dtype=np.float64)
+            covariance = np.asarray(entry["covariance"], dtype=np.float64).reshape(3, 3)
+            n_bearings = int(entry.get("n_bearings", 0))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise WaisError(f"AP map {path}: access_points[{i}] is malformed ({exc})") from None
+        if position.shape != (3,) or not np.all(np.isfinite(position)):
+            raise WaisError(f"AP map {path}: access_points[{i}].position must be 3 numbers")
+        if not np.all(np.isfinite(covariance)) or np.any(np.linalg.eigvalsh(covariance) <= 0):
+            raise WaisError(
+                f"AP map {path}: access_points[{i}].covariance is not positive definite"
+            )
+        aps.append(AccessPointEstimate(txmac, position, covariance, n_bearings))
+    return aps
+
+
+def uncertainty_ellipsoid(
+    covariance: np.ndarray, n_sigma: float = 2.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Diameters along the principal axes and the ``(x, y, z, w)`` orientation of the ellipsoid.
+
+    For an RViz/Foxglove SPHERE marker: ``scale`` = diameters, ``pose.orientation`` = rotation.
+    """
+    cov = 0.5 * (np.asarray(covariance, dtype=np.float64) + np.asarray(covariance).T)
+    values, vectors = np.linalg.eigh(cov)
+    if np.linalg.det(vectors) < 0:
+        vectors[:, 0] = -vectors[:, 0]
+    diameters = 2.0 * n_sigma * np.sqrt(np.maximum(values, 0.0))
+    return diameters, Rotation.from_matrix(vectors).as_quat()

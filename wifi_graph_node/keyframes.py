@@ -1,0 +1,99 @@
+"""Keyframes from odometry (by distance, angle and time) and the odometry between them.
+
+A bearing is attached at its own stamp: to the keyframe before it, composed with the odometry
+delta from that keyframe to the stamp, interpolated between the two odometry samples around it.
+"""
+
+import bisect
+from dataclasses import dataclass
+
+import gtsam
+import numpy as np
+
+from wifi_graph_node.poses import interpolate
+
+
+@dataclass
+class Keyframe:
+    """One graph pose: its index, stamp and the odometry pose (in ``odom``) at that stamp."""
+
+    index: int
+    stamp_ns: int
+    odom: gtsam.Pose3
+    #: the message covariance (ROS order) at this keyframe
+    covariance: np.ndarray
+
+
+class KeyframeSelector:
+    """Decides when the robot has moved or waited enough for a new keyframe."""
+
+    def __init__(self, distance: float, angle: float, interval_s: float) -> None:
+        self.distance = distance
+        self.angle = angle
+        self.interval_ns = int(interval_s * 1e9)
+
+    def is_new_keyframe(self, last: Keyframe | None, stamp_ns: int, odom: gtsam.Pose3) -> bool:
+        if last is None:
+            return True
+        step = last.odom.between(odom)
+        return (
+            np.linalg.norm(step.translation()) >= self.distance
+            or np.linalg.norm(gtsam.Rot3.Logmap(step.rotation())) >= self.angle
+            or stamp_ns - last.stamp_ns >= self.interval_ns
+        )
+
+
+class OdometryHistory:
+    """Recent odometry samples, so that a bearing's stamp can be looked up between keyframes."""
+
+    def __init__(self) -> None:
+        self._stamps: list[int] = []
+        self._poses: list[gtsam.Pose3] = []
+
+    def append(self, stamp_ns: int, pose: gtsam.Pose3) -> None:
+        self._stamps.append(stamp_ns)
+        self._poses.append(pose)
+
+    def __len__(self) -> int:
+        return len(self._stamps)
+
+    def pose_at(self, stamp_ns: int) -> gtsam.Pose3 | None:
+        """The odometry pose at a stamp inside the history (None outside it)."""
+        i = bisect.bisect_left(self._stamps, stamp_ns)
+        if i < len(self._stamps) and self._stamps[i] == stamp_ns:
+            return self._poses[i]
+        if i == 0 or i == len(self._stamps):
+            return None
+        t0, t1 = self._stamps[i - 1], self._stamps[i]
+        return interpolate(self._poses[i - 1], self._poses[i], (stamp_ns - t0) / (t1 - t0))
+
+    def forget_before(self, stamp_ns: int) -> None:
+        """Drop samples before the last one at or before ``stamp_ns`` (kept to interpolate)."""
+        i = bisect.bisect_right(self._stamps, stamp_ns) - 1
+        if i > 0:
+            del self._stamps[:i]
+            del self._poses[:i]
+
+
+class Keyframes:
+    """The keyframes so far, searchable by stamp."""
+
+    def __init__(self) -> None:
+        self.frames: list[Keyframe] = []
+        self._stamps: list[int] = []
+
+    def append(self, frame: Keyframe) -> None:
+        self.frames.append(frame)
+        self._stamps.append(frame.stamp_ns)
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    @property
+    def last(self) -> Keyframe | None:
+        return self.frames[-1] if self.frames else None
+
+    def before(self, stamp_ns: int) -> Keyframe | None:
+        """The latest keyframe at or before a stamp (None before the first)."""
+        i = bisect.bisect_right(self._stamps, stamp_ns) - 1
+        return self.frames[i] if i >= 0 else None

@@ -1,0 +1,71 @@
+"""Poses as ``gtsam.Pose3``: conversion from the measurement dataclasses and interpolation."""
+
+import gtsam
+import numpy as np
+
+from wais_ros.geometry import pose_from_xyzrpy
+from wais_ros.measurements import OdometrySample
+
+#: ROS covariance order (x, y, z, rot x, rot y, rot z) -> gtsam Pose3 tangent (rot, trans)
+ROS_TO_GTSAM = np.array([3, 4, 5, 0, 1, 2])
+
+
+def pose3_of(o: OdometrySample) -> gtsam.Pose3:
+    """The pose of an odometry sample (its quaternion is normalised)."""
+    x, y, z, w = np.asarray(o.orientation, dtype=np.float64) / np.linalg.norm(o.orientation)
+    return gtsam.Pose3(gtsam.Rot3.Quaternion(w, x, y, z), np.asarray(o.position, dtype=float))
+
+
+def pose3_from_xyzrpy(values: list[float]) -> gtsam.Pose3:
+    """A pose from ``x, y, z, roll, pitch, yaw`` (the ``radio_pose`` layout)."""
+    return gtsam.Pose3(pose_from_xyzrpy(values))
+
+
+def quaternion_xyzw(pose: gtsam.Pose3) -> np.ndarray:
+    """The ``(x, y, z, w)`` quaternion of a pose."""
+    q = pose.rotation().toQuaternion()
+    return np.array([q.x(), q.y(), q.z(), q.w()])
+
+
+def sample_of(
+    pose: gtsam.Pose3, like: OdometrySample, frame_id: str, child_frame_id: str
+) -> OdometrySample:
+    """An odometry sample at ``like``'s stamp, twist and covariance with ``pose`` in a frame."""
+    return OdometrySample(
+        stamp_ns=like.stamp_ns,
+        position=np.asarray(pose.translation(), dtype=np.float64),
+        orientation=quaternion_xyzw(pose),
+        covariance=np.array(like.covariance, dtype=np.float64),
+        frame_id=frame_id,
+        child_frame_id=child_frame_id,
+        linear_velocity=np.array(like.linear_velocity, dtype=np.float64),
+        angular_velocity=np.array(like.angular_velocity, dtype=np.float64),
+    )
+
+
+def interpolate(a: gtsam.Pose3, b: gtsam.Pose3, fraction: float) -> gtsam.Pose3:
+    """The pose ``fraction`` of the way from ``a`` to ``b`` (geodesic in SE(3))."""
+    return a.compose(gtsam.Pose3.Expmap(fraction * gtsam.Pose3.Logmap(a.between(b))))
+
+
+def ros_covariance_to_gtsam(cov: np.ndarray) -> np.ndarray:
+    """A 6x6 ROS pose covariance reordered to gtsam's (rotation, translation) tangent."""
+    return np.asarray(cov, dtype=np.float64)[np.ix_(ROS_TO_GTSAM, ROS_TO_GTSAM)]
+
+
+def gtsam_covariance_to_ros(cov: np.ndarray) -> np.ndarray:
+    """A 6x6 gtsam tangent covariance reordered to ROS's (x, y, z, rot x, rot y, rot z)."""
+    inverse = np.argsort(ROS_TO_GTSAM)
+    return np.asarray(cov, dtype=np.float64)[np.ix_(inverse, inverse)]
+
+
+def is_positive_definite(cov: np.ndarray) -> bool:
+    """True when a symmetric matrix is finite and positive definite."""
+    cov = np.asarray(cov, dtype=np.float64)
+    if not np.isfinite(cov).all() or np.abs(cov - cov.T).max() > 1e-9:
+        return False
+    try:
+        np.linalg.cholesky(cov)
+    except np.linalg.LinAlgError:
+        return False
+    return True
