@@ -29,6 +29,20 @@ def _poses(bag: Path) -> dict[int, np.ndarray]:
     return out
 
 
+def _wait_for_line(proc: subprocess.Popen, text: str, timeout_s: float = 60.0) -> None:
+    """Block until ``proc`` prints a line containing ``text`` (the recorder is subscribed)."""
+    deadline = time.monotonic() + timeout_s
+    seen = []
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line and proc.poll() is not None:
+            break
+        seen.append(line)
+        if text in line:
+            return
+    raise AssertionError(f"never saw {text!r}: {''.join(seen)}")
+
+
 @pytest.mark.ros
 def test_nodes_over_dds_equal_wais_run(tmp_path):
     bag, offline, online = tmp_path / "small", tmp_path / "offline", tmp_path / "online"

@@ -16,4 +16,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from wais_ros.ros.record import record
 
-    return record(args.out, args.topics, args.storage, args.duration, args.use_sim_time)
+    def log(line: str) -> None:
+        print(line, flush=True)  # a supervising script waits for "subscribed to ..."
+
+    return record(args.out, args.topics, args.storage, args.duration, args.use_sim_time, log)

@@ -22,8 +22,10 @@ from wais_ros.ros.qos import STREAM
 class Recorder:
     """Subscribes to the asked topics as they appear and writes what they carry."""
 
-    def __init__(self, node: Node, writer: BagWriter, topics: list[str]) -> None:
-        self.node, self.writer = node, writer
+    def __init__(
+        self, node: Node, writer: BagWriter, topics: list[str], log: Callable[[str], None]
+    ) -> None:
+        self.node, self.writer, self.log = node, writer, log
         self.pending = list(topics)
         self.subscriptions = []
         node.create_timer(0.2, self.discover)
@@ -47,6 +49,7 @@ class Recorder:
                 )
             )
             self.pending.remove(topic)
+            self.log(f"subscribed to {topic} ({msgtype})")
 
     def write(self, topic: str, msgtype: str, raw: bytes) -> None:
         self.writer.write_raw(topic, msgtype, self.node.get_clock().now().nanoseconds, raw)
@@ -67,7 +70,7 @@ def record(
     writer = BagWriter(out, storage)
     try:
         with writer:
-            recorder = Recorder(node, writer, topics)
+            recorder = Recorder(node, writer, topics, log)
             log(f"recording {', '.join(topics)} to {out}")
             end = None if duration_s is None else time.monotonic() + duration_s
             try:

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
@@ -71,6 +72,13 @@ class Replayer:
                     )
                 time.sleep(0.05)
 
+    def wait_for_acknowledgements(self, timeout_s: float = 10.0) -> None:
+        """Let reliable subscribers take the last messages before the publishers go away."""
+        deadline = time.monotonic() + timeout_s
+        for publisher in self.publishers.values():
+            remaining = max(0.0, deadline - time.monotonic())
+            publisher.wait_for_all_acked(Duration(seconds=remaining))
+
     def _publish_clock(self, stamp_ns: int) -> None:
         if self.clock is not None:
             sec, nanosec = ns_to_sec_nanosec(stamp_ns)
@@ -121,8 +129,7 @@ def replay(bag: str | Path, options: ReplayOptions, log: Callable[[str], None] =
             player.play_once()
             if not options.loop:
                 break
-        # Let reliable subscribers take the last messages before the publishers go away.
-        time.sleep(0.5)
+        player.wait_for_acknowledgements()
         log(f"replayed {player.published} messages")
     except KeyboardInterrupt:
         pass
