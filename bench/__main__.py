@@ -5,7 +5,7 @@ import sys
 import time
 
 #: Benchmark modules under ``bench``, in report order; each has ``main() -> int``.
-MODULES: list[str] = ["sim", "csi", "bearings", "graph"]
+MODULES: list[str] = ["sim", "csi", "bearings", "graph", "pipeline", "live"]
 
 
 def main() -> int:
