@@ -68,7 +68,7 @@ def test_nodes_over_dds_equal_wais_run(tmp_path):
         text=True,
     )
     recorder = subprocess.Popen(
-        [WAIS, "record", online, "--topics", "/wais/odometry", "--use-sim-time"],
+        [WAIS, "record", online, "--topics", "/wais/odometry", "--use-sim-time", "--idle", "15"],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -81,10 +81,13 @@ def test_nodes_over_dds_equal_wais_run(tmp_path):
             timeout=240,
         )
         assert replay.returncode == 0, replay.stderr
-        time.sleep(3.0)  # the graph's last outputs reach the recorder
+        # The recorder stops itself once the graph has been quiet for 15 s: however far
+        # behind a loaded machine makes the nodes, their last outputs are recorded.
+        recorder_out, _ = recorder.communicate(timeout=300)
     finally:
-        recorder.send_signal(signal.SIGINT)
-        recorder_out, _ = recorder.communicate(timeout=60)
+        if recorder.poll() is None:
+            recorder.send_signal(signal.SIGINT)
+            recorder_out, _ = recorder.communicate(timeout=60)
         launch.send_signal(signal.SIGINT)
         launch_out, _ = launch.communicate(timeout=60)
     assert recorder.returncode == 0, recorder_out

@@ -6,6 +6,7 @@ quietly with status 0, as a SIGINT after start-up does. rclpy installs its own h
 """
 
 import importlib
+import os
 import signal
 import sys
 
@@ -19,7 +20,9 @@ MODULES = {
 
 
 def _quit(signum: int, frame: object) -> None:
-    raise SystemExit(0)
+    # Not SystemExit: raised inside a C extension's import it becomes an ImportError.
+    # Nothing is open yet that needs closing.
+    os._exit(0)
 
 
 def _main(name: str) -> int:

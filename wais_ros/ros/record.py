@@ -8,6 +8,7 @@ the ROS graph; topics that appear later are picked up when they do.
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -27,7 +28,8 @@ class Recorder:
     ) -> None:
         self.node, self.writer, self.log = node, writer, log
         self.pending = list(topics)
-        self.subscriptions = []
+        self.unmatched: dict[str, Any] = {}
+        self.last_message = time.monotonic()
         node.create_timer(0.2, self.discover)
         self.discover()
 
@@ -39,19 +41,22 @@ class Recorder:
             if not types:
                 continue
             msgtype = types[0]
-            self.subscriptions.append(
-                self.node.create_subscription(
-                    message_class(msgtype),
-                    topic,
-                    lambda raw, t=topic, m=msgtype: self.write(t, m, raw),
-                    STREAM,
-                    raw=True,
-                )
+            self.unmatched[topic] = self.node.create_subscription(
+                message_class(msgtype),
+                topic,
+                lambda raw, t=topic, m=msgtype: self.write(t, m, raw),
+                STREAM,
+                raw=True,
             )
             self.pending.remove(topic)
-            self.log(f"subscribed to {topic} ({msgtype})")
+        # Say so only once a publisher is matched: what it publishes from then on is recorded.
+        for topic, subscription in list(self.unmatched.items()):
+            if subscription.get_publisher_count() > 0:
+                del self.unmatched[topic]
+                self.log(f"subscribed to {topic}")
 
     def write(self, topic: str, msgtype: str, raw: bytes) -> None:
+        self.last_message = time.monotonic()
         self.writer.write_raw(topic, msgtype, self.node.get_clock().now().nanoseconds, raw)
 
 
@@ -62,8 +67,12 @@ def record(
     duration_s: float | None = None,
     use_sim_time: bool = False,
     log: Callable[[str], None] = print,
+    idle_s: float | None = None,
 ) -> int:
-    """Record until SIGINT (or ``duration_s``); the recording is always closed properly."""
+    """Record until SIGINT, ``duration_s``, or ``idle_s`` without a message once one came.
+
+    The recording is always closed properly.
+    """
     rclpy.init(args=[])
     overrides = [Parameter("use_sim_time", value=True)] if use_sim_time else []
     node = rclpy.create_node("wais_record", parameter_overrides=overrides)
@@ -76,6 +85,10 @@ def record(
             try:
                 while rclpy.ok() and (end is None or time.monotonic() < end):
                     rclpy.spin_once(node, timeout_sec=0.1)
+                    quiet = time.monotonic() - recorder.last_message
+                    if idle_s is not None and writer.counts and quiet > idle_s:
+                        log(f"no message for {idle_s:g} s: stopping")
+                        break
             except (KeyboardInterrupt, ExternalShutdownException):
                 pass
             if recorder.pending:
