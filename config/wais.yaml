@@ -97,10 +97,10 @@ wifi_graph_node:
     bearing_delay: 1.0
     # radians; standard deviation of a bearing that comes without its quality
     bearing_sigma: 0.2
-    # radians; no bearing is trusted more than this
-    bearing_sigma_min: 0.03
-    # bearings with a lower confidence are dropped
-    min_confidence: 0.0
+    # radians; no bearing is trusted more than this (neighbouring windows' errors correlate)
+    bearing_sigma_min: 0.08
+    # bearings with a lower confidence are dropped (below 0.8 a PCAB window has no dominant path: p90 error 40-80 deg)
+    min_confidence: 0.8
     # radians; a bearing this far from the median of its AP's neighbours is an outlier
     bearing_gate: 0.35
     # seconds either side of a bearing whose bearings of the same AP judge it

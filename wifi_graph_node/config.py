@@ -31,8 +31,15 @@ class GraphConfig:
     bearing_sigma: float = param(
         0.2, "radians; standard deviation of a bearing that comes without its quality"
     )
-    bearing_sigma_min: float = param(0.03, "radians; no bearing is trusted more than this")
-    min_confidence: float = param(0.0, "bearings with a lower confidence are dropped")
+    bearing_sigma_min: float = param(
+        0.08,
+        "radians; no bearing is trusted more than this (neighbouring windows' errors correlate)",
+    )
+    min_confidence: float = param(
+        0.8,
+        "bearings with a lower confidence are dropped (below 0.8 a PCAB window has no dominant "
+        "path: p90 error 40-80 deg)",
+    )
     bearing_gate: float = param(
         0.35, "radians; a bearing this far from the median of its AP's neighbours is an outlier"
     )

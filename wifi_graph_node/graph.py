@@ -314,8 +314,17 @@ class WifiGraph:
         return self._all_factors(), gtsam.Values(self._initial)
 
     def current_estimate(self) -> gtsam.Values:
-        """The smoothed estimate of every variable still in the solver."""
-        return self._estimate()
+        """The latest estimate of every variable of the run (the batch optimum starts here).
+
+        The solver's for the variables it holds; for keyframes a fixed lag marginalised, their
+        estimate as they left the window (not their dead-reckoned initial value, from which
+        Levenberg-Marquardt would stop in a worse minimum).
+        """
+        estimate = gtsam.Values(self._estimate())
+        for index, pose in self._history_poses.items():
+            if not estimate.exists(pose_key(index)):
+                estimate.insert(pose_key(index), pose)
+        return estimate
 
     def keyframe_stamps(self) -> dict[int, int]:
         """Graph key -> stamp of every keyframe."""

@@ -66,6 +66,26 @@ def test_batch_optimum_is_close_to_the_smoothed_graph(office, office_run):
     assert len(batch.access_points) == len(office.aps)
 
 
+def test_batch_starts_from_where_a_fixed_lag_left_its_keyframes():
+    world = make_world(seed=3, duration_s=120.0)
+    g = _graph(world, fixed_lag=20.0)
+    feed(g, world)
+    factors, initial = g.graph_and_initial()
+    start = g.current_estimate()
+    keys = g.keyframe_stamps()
+    assert g.counters["keyframes"] == len(keys) and all(start.exists(k) for k in keys)
+    # the marginalised keyframes start where the smoother left them, not dead-reckoned
+    dead_reckoned = g.current_estimate()
+    horizon = max(keys.values()) - 20 * 10**9
+    for key in [k for k, stamp in keys.items() if stamp < horizon]:
+        dead_reckoned.update(key, initial.atPose3(key))
+    assert factors.error(start) < 0.8 * factors.error(dead_reckoned)
+    batch = batch_optimum(g)
+    assert batch.error <= factors.error(start)
+    odometry = trajectory_errors(world.odom, world.truth)["ate_median_m"]
+    assert trajectory_errors(batch.path, world.truth)["ate_median_m"] < odometry
+
+
 def test_same_answer_whatever_the_bearing_latency():
     world = make_world(seed=3, duration_s=90.0)
     outputs = []
