@@ -3,6 +3,10 @@
 Targets: <= 0.2 of a core together on average, <= 300 MB RSS in total (<= 150 MB composed),
 memory flat after the first minute. The baseline, measured in the same run, is a bare rclpy
 process (the floor any ROS 2 Python node pays).
+
+The CPU target is checked on the fed run: from the moment ``wais replay`` starts publishing (it
+waits for the nodes' subscriptions) to the end. The mean including the nodes' start-up (imports,
+DDS discovery: a few CPU seconds, which weigh ~0.03 cores in a 120 s run) is printed beside it.
 """
 
 import os
@@ -30,8 +34,20 @@ def _bare_rclpy_rss() -> float:
     return rss
 
 
+def _fed_cpu(trace: ResourceTrace, start_s: float) -> dict[str, float]:
+    """Mean CPU (cores) per process and in total over the samples taken after ``start_s``."""
+    late = [i for i, t in enumerate(trace.t_s) if t >= start_s + 1.0]  # 1 s sample windows
+    out = {
+        f"{n}_cpu_fed_cores": sum(c[i] for i in late) / max(len(late), 1)
+        for n, c in trace.cpu.items()
+    }
+    out["total_cpu_fed_cores"] = sum(out.values())
+    return out
+
+
 def _live_run(bag: Path, composed: bool, workdir: Path) -> dict[str, float]:
     resources = workdir / f"resources-{'composed' if composed else 'processes'}.json"
+    started = time.monotonic()
     launch = subprocess.Popen(
         [
             WAIS,
@@ -49,8 +65,9 @@ def _live_run(bag: Path, composed: bool, workdir: Path) -> dict[str, float]:
         ],
         stdout=subprocess.DEVNULL,
     )
+    fed_from_s = float("inf")
     try:
-        subprocess.run(
+        replay = subprocess.Popen(
             [
                 WAIS,
                 "replay",
@@ -64,13 +81,19 @@ def _live_run(bag: Path, composed: bool, workdir: Path) -> dict[str, float]:
                 "--duration",
                 str(DURATION_S),
             ],
-            check=True,
-            stdout=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            text=True,
         )
+        for line in replay.stdout:
+            if line.startswith("replaying"):  # the nodes are subscribed: publishing starts
+                fed_from_s = time.monotonic() - started
+        if replay.wait() != 0:
+            raise subprocess.CalledProcessError(replay.returncode, replay.args)
     finally:
         launch.send_signal(signal.SIGINT)
         launch.wait(timeout=60)
-    return ResourceTrace.load(resources).figures(settle_s=60.0)
+    trace = ResourceTrace.load(resources)
+    return {**trace.figures(settle_s=60.0), **_fed_cpu(trace, fed_from_s)}
 
 
 def main() -> int:
@@ -84,7 +107,8 @@ def main() -> int:
     split = _live_run(bag, composed=False, workdir=workdir)
     composed = _live_run(bag, composed=True, workdir=workdir)
     rows = [
-        ("CPU, three processes (cores, mean)", split["total_cpu_mean_cores"], "<= 0.2"),
+        ("CPU, three processes (cores, mean, fed)", split["total_cpu_fed_cores"], "<= 0.2"),
+        ("  with start-up (cores, mean)", split["total_cpu_mean_cores"], ""),
         ("RSS, three processes (MB, peak)", split["total_rss_peak_mb"], "<= 300"),
         ("  ratio to a bare rclpy process", split["total_rss_peak_mb"] / bare, ""),
         (
@@ -92,7 +116,8 @@ def main() -> int:
             split.get("total_rss_growth_mb_per_s", float("nan")),
             "~0",
         ),
-        ("CPU, composed (cores, mean)", composed["total_cpu_mean_cores"], "<= 0.2"),
+        ("CPU, composed (cores, mean, fed)", composed["total_cpu_fed_cores"], "<= 0.2"),
+        ("  with start-up (cores, mean)", composed["total_cpu_mean_cores"], ""),
         ("RSS, composed (MB, peak)", composed["total_rss_peak_mb"], "<= 150"),
         ("  ratio to a bare rclpy process", composed["total_rss_peak_mb"] / bare, ""),
         (
@@ -104,14 +129,15 @@ def main() -> int:
     print(f"live run: {DURATION_S:.0f} s of office at real time; bare rclpy RSS {bare:.0f} MB")
     for name in ("csi_node", "processing_node", "wifi_graph_node"):
         print(
-            f"  {name}: {split[f'{name}_cpu_mean_cores']:.3f} cores, "
-            f"{split[f'{name}_rss_peak_mb']:.0f} MB"
+            f"  {name}: {split[f'{name}_cpu_fed_cores']:.3f} cores fed "
+            f"({split[f'{name}_cpu_mean_cores']:.3f} with start-up), "
+            f"{split[f'{name}_rss_peak_mb']:.0f} MB peak"
         )
     print(f"{'figure':<44}{'measured':>12}{'target':>12}")
     for label, value, target in rows:
         print(f"{label:<44}{value:>12.3f}{target:>12}")
     ok = (
-        split["total_cpu_mean_cores"] <= 0.2
+        split["total_cpu_fed_cores"] <= 0.2
         and split["total_rss_peak_mb"] <= 300
         and composed["total_rss_peak_mb"] <= 150
     )

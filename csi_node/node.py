@@ -21,7 +21,7 @@ from wais_ros.measurements import CsiFrame
 from wais_ros.messages import wifi_from_frame
 from wais_ros.ros.kit import RclpyKit
 from wais_ros.ros.parameters import declare_config
-from wais_ros.ros.qos import STREAM
+from wais_ros.ros.qos import PUBLISHER_EVENTS, STREAM
 from wais_ros.ros.run import run_node
 
 REPORT_PERIOD_S = 1.0
@@ -36,8 +36,12 @@ class CsiNode(Node):
         self.config = declare_config(self, CsiConfig)
         self.ingest = CsiIngest(self.config)
         self.kit = RclpyKit()
-        self.publisher = self.create_publisher(Wifi, self.config.topic, STREAM)
-        self.diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.publisher = self.create_publisher(
+            Wifi, self.config.topic, STREAM, event_callbacks=PUBLISHER_EVENTS
+        )
+        self.diagnostics = self.create_publisher(
+            DiagnosticArray, "/diagnostics", 10, event_callbacks=PUBLISHER_EVENTS
+        )
         use_sim_time = bool(self.get_parameter("use_sim_time").value)
         self.source = open_source(self.config, self.ingest, self._now_ns, use_sim_time)
         self._reported: dict[str, int] = {}

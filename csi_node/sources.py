@@ -18,11 +18,10 @@ from typing import Any
 from csi_node.config import CsiConfig
 from csi_node.ingest import CsiIngest
 from csi_node.pcap import PcapReader
-from wais_ros.bags.io import read_messages, topics_of
 from wais_ros.errors import WaisError
 from wais_ros.measurements import CsiFrame
 from wais_ros.messages import frame_from_wifi
-from wais_ros.time import NS_PER_S
+from wais_ros.time import NS_PER_S, s_to_ns
 
 Emit = Callable[[list[CsiFrame]], None]
 Clock = Callable[[], int]
@@ -31,6 +30,9 @@ WIFI = "rf_msgs/msg/Wifi"
 CHUNK = 256
 #: payload rows decoded at once from a capture
 DECODE_ROWS = 256
+#: how long the UDP source sleeps while no frame is waiting for packets (bounds how late a stop
+#: is noticed); while one is waiting it wakes every frame_timeout / 2 to close it on time
+IDLE_WAIT_S = 0.5
 
 
 class Pacer:
@@ -113,6 +115,7 @@ class UdpSource:
         self.ingest = ingest
         self.now_ns = now_ns
         self.timeout_s = config.frame_timeout / 2
+        self.timeout_ns = s_to_ns(config.frame_timeout)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
         try:
@@ -143,14 +146,23 @@ class UdpSource:
         return stamps, payloads
 
     def run(self, emit: Emit, stop: threading.Event) -> None:
+        # A frame can only be waiting until frame_timeout after the last packet: past that one
+        # expire() closes every frame, and the loop may sleep until the next packet or a stop.
+        waiting_until: int | None = None
         try:
             while not stop.is_set():
-                readable, _, _ = select.select([self.sock], [], [], self.timeout_s)
+                timeout = IDLE_WAIT_S if waiting_until is None else self.timeout_s
+                readable, _, _ = select.select([self.sock], [], [], timeout)
                 if readable:
                     stamps, payloads = self._drain()
                     if payloads:
                         emit(self.ingest.packets(stamps, payloads))
-                emit(self.ingest.expire(self.now_ns()))
+                        waiting_until = stamps[-1] + self.timeout_ns
+                if waiting_until is not None:
+                    now = self.now_ns()
+                    emit(self.ingest.expire(now))
+                    if now > waiting_until:
+                        waiting_until = None
         finally:
             self.sock.close()
 
@@ -197,6 +209,8 @@ class PcapSource:
 
 def wifi_topics(path: str | Path) -> list[str]:
     """The ``rf_msgs/Wifi`` topics to replay: ``/csi`` if present, else every Wifi topic."""
+    from wais_ros.bags.io import topics_of  # rosbags (~13 MB) only for the bag source
+
     topics = topics_of(path)
     if topics.get("/csi") == WIFI:
         return ["/csi"]
@@ -219,6 +233,8 @@ class BagSource:
         self.topics = wifi_topics(config.path)
 
     def _frames(self) -> Iterator[tuple[int, CsiFrame]]:
+        from wais_ros.bags.io import read_messages
+
         for message in read_messages(self.config.path, self.topics):
             try:
                 frame = frame_from_wifi(message.msg)

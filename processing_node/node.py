@@ -13,7 +13,7 @@ from processing_node.estimator import BearingEstimator
 from wais_ros.messages import bearing_msg, bearing_quality_msg, frame_from_wifi
 from wais_ros.ros.kit import RclpyKit
 from wais_ros.ros.parameters import declare_config
-from wais_ros.ros.qos import STREAM
+from wais_ros.ros.qos import PUBLISHER_EVENTS, STREAM
 from wais_ros.ros.run import run_node
 
 REPORT_PERIOD_S = 1.0
@@ -28,8 +28,12 @@ class ProcessingNode(Node):
         logger = self.get_logger()
         self.estimator = BearingEstimator(self.config, log=logger.warning)
         self.kit = RclpyKit()
-        self.bearings = self.create_publisher(Bearing, self.config.bearing_topic, STREAM)
-        self.qualities = self.create_publisher(BearingQuality, self.config.quality_topic, STREAM)
+        self.bearings = self.create_publisher(
+            Bearing, self.config.bearing_topic, STREAM, event_callbacks=PUBLISHER_EVENTS
+        )
+        self.qualities = self.create_publisher(
+            BearingQuality, self.config.quality_topic, STREAM, event_callbacks=PUBLISHER_EVENTS
+        )
         self.create_subscription(Wifi, self.config.csi_topic, self._on_csi, STREAM)
         self.create_timer(REPORT_PERIOD_S, self._report)
         logger.info(

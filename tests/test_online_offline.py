@@ -74,6 +74,7 @@ def test_nodes_over_dds_equal_wais_run(tmp_path):
         text=True,
     )
     try:
+        _wait_for_line(recorder, "subscribed to /wais/odometry")  # the first poses are recorded
         replay = subprocess.run(
             [WAIS, "replay", bag, "--topics", "/csi", "/odom", "--wait-for", "/csi", "/odom"],
             capture_output=True,

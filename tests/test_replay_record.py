@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wais_ros.bags.io import BagWriter, read_raw
+from wais_ros.bags.io import BagWriter, read_messages, read_raw
 from wais_ros.bags.kit import RosbagsKit
 from wais_ros.measurements import CsiFrame, OdometrySample
 from wais_ros.messages import odometry_msg, wifi_from_frame
@@ -65,6 +65,35 @@ def test_replay_then_record_is_lossless(tmp_path):
         recorded.setdefault(topic, []).append(raw)
     assert {t: len(v) for t, v in recorded.items()} == {"/odom": 200, "/csi": 50}
     assert recorded == original
+
+
+@pytest.mark.ros
+def test_replay_publishes_clock_at_its_rate_and_ends_at_the_last_message(tmp_path):
+    source, clocks = tmp_path / "source", tmp_path / "clocks"
+    _fixture(source)  # a message every 20 ms: /clock with every message would step by 20 ms
+    recorder = subprocess.Popen(
+        [*WAIS, "record", str(clocks), "--topics", "/clock"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        time.sleep(2.0)  # the recorder is up before the replay's /clock appears
+        replay = subprocess.run(
+            [*WAIS, "replay", str(source), "--clock", "10"], capture_output=True, text=True
+        )
+        assert replay.returncode == 0, replay.stderr
+        time.sleep(1.0)
+    finally:
+        recorder.send_signal(signal.SIGINT)
+        out, _ = recorder.communicate(timeout=30)
+    assert recorder.returncode == 0, out
+    stamps = [m.msg.clock.sec * 10**9 + m.msg.clock.nanosec for m in read_messages(clocks)]
+    assert len(stamps) > 10, out
+    assert stamps == sorted(stamps)
+    assert stamps[-1] == 1_000_000_000 + 199 * 20_000_000  # the last message's stamp
+    steps = np.diff(stamps[:-1])  # 10 Hz at real time: 100 ms of sim time a step
+    assert 80_000_000 <= np.median(steps) <= 120_000_000
 
 
 def test_replay_of_a_missing_bag_is_a_clear_error(tmp_path):

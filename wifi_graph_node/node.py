@@ -21,6 +21,7 @@ from wais_ros import messages
 from wais_ros.measurements import AccessPointEstimate, mac_to_str
 from wais_ros.ros.kit import RclpyKit
 from wais_ros.ros.parameters import declare_config
+from wais_ros.ros.qos import PUBLISHER_EVENTS
 from wais_ros.ros.run import run_node
 from wais_ros.time import stamp_to_ns
 from wifi_graph_node.ap_map import uncertainty_ellipsoid
@@ -93,11 +94,18 @@ class WifiGraphNode(Node):
             round(self.config.bearing_delay * 0.5e9),
             self.graph.counters,
         )
-        self.odometry_pub = self.create_publisher(Odometry, "/wais/odometry", RELIABLE_ALL)
-        self.path_pub = self.create_publisher(Path, "/wais/path", LATEST)
-        self.aps_pub = self.create_publisher(AccessPointMap, "/wais/access_points", LATEST)
-        self.markers_pub = self.create_publisher(MarkerArray, "/wais/access_points/markers", LATEST)
-        self.tf_pub = self.create_publisher(TFMessage, "/tf", RELIABLE_ALL)
+        publish = {"event_callbacks": PUBLISHER_EVENTS}
+        self.odometry_pub = self.create_publisher(
+            Odometry, "/wais/odometry", RELIABLE_ALL, **publish
+        )
+        self.path_pub = self.create_publisher(Path, "/wais/path", LATEST, **publish)
+        self.aps_pub = self.create_publisher(
+            AccessPointMap, "/wais/access_points", LATEST, **publish
+        )
+        self.markers_pub = self.create_publisher(
+            MarkerArray, "/wais/access_points/markers", LATEST, **publish
+        )
+        self.tf_pub = self.create_publisher(TFMessage, "/tf", RELIABLE_ALL, **publish)
         self.create_subscription(Odometry, self.config.odom_topic, self.on_odometry, RELIABLE_ALL)
         self.create_subscription(Bearing, self.config.bearing_topic, self.on_bearing, RELIABLE_ALL)
         self.create_subscription(

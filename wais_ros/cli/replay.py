@@ -21,7 +21,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--remap", nargs="+", type=_remap, default=[], metavar="FROM:=TO", help="rename topics"
     )
-    p.add_argument("--clock", type=float, default=100.0, metavar="HZ", help="/clock rate (0=off)")
+    p.add_argument(
+        "--clock", type=float, default=20.0, metavar="HZ", help="/clock rate (default 20; 0=off)"
+    )
     p.add_argument(
         "--wait-for",
         nargs="+",

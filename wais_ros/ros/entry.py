@@ -19,7 +19,17 @@ MODULES = {
 }
 
 
+def _rclpy_started() -> bool:
+    """Whether rclpy.init ran (its context has a handle, also once SIGINT shut it down)."""
+    context = getattr(sys.modules.get("rclpy"), "get_default_context", None)
+    return context is not None and context().handle is not None
+
+
 def _quit(signum: int, frame: object) -> None:
+    if _rclpy_started():
+        # rclpy's handler (which shut the context down) chains to this one: stop as rclpy
+        # does, so that the node's close() runs (wifi_graph_node saves its AP map).
+        raise KeyboardInterrupt
     # Not SystemExit: raised inside a C extension's import it becomes an ImportError.
     # Nothing is open yet that needs closing.
     os._exit(0)

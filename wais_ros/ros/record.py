@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -30,7 +31,9 @@ class Recorder:
         self.pending = list(topics)
         self.unmatched: dict[str, Any] = {}
         self.last_message = time.monotonic()
-        node.create_timer(0.2, self.discover)
+        # On the steady clock: under use_sim_time a ROS-time timer waits for /clock, so topics
+        # would be found only once a replay runs, and its first messages missed.
+        node.create_timer(0.2, self.discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.discover()
 
     def discover(self) -> None:

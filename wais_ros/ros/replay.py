@@ -2,6 +2,11 @@
 
 Like ``ros2 bag play``: the recorded CDR bytes are published without deserialising them, paced
 by the recording's timestamps (``rate`` times real time), with ``/clock`` for ``use_sim_time``.
+
+``/clock`` goes out at a fixed rate (``clock_hz``), as ``ros2 bag play --clock`` does, and not
+with every message: each ``/clock`` message wakes every ``use_sim_time`` node's executor, which
+costs an rclpy node 0.5-1 ms of CPU, so its rate is most of what idle nodes spend (100 Hz plus
+one per message cost our three nodes ~0.2 cores together; 20 Hz ~0.04).
 """
 
 import time
@@ -20,6 +25,9 @@ from wais_ros.ros.kit import message_class
 from wais_ros.ros.qos import STREAM
 from wais_ros.time import NS_PER_S, ns_to_sec_nanosec
 
+#: default ``/clock`` rate: sim time in 50 ms steps, plenty for 1 Hz report timers
+CLOCK_HZ = 20.0
+
 
 @dataclass
 class ReplayOptions:
@@ -31,7 +39,7 @@ class ReplayOptions:
     duration_s: float | None = None
     topics: list[str] | None = None
     remap: dict[str, str] = field(default_factory=dict)
-    clock_hz: float = 100.0
+    clock_hz: float = CLOCK_HZ
     wait_for: list[str] = field(default_factory=list)
     wait_timeout_s: float = 30.0
 
@@ -75,7 +83,8 @@ class Replayer:
     def wait_for_acknowledgements(self, timeout_s: float = 10.0) -> None:
         """Let reliable subscribers take the last messages before the publishers go away."""
         deadline = time.monotonic() + timeout_s
-        for publisher in self.publishers.values():
+        clock = [] if self.clock is None else [self.clock]  # its last stamp: the end of the play
+        for publisher in [*self.publishers.values(), *clock]:
             remaining = max(0.0, deadline - time.monotonic())
             publisher.wait_for_all_acked(Duration(seconds=remaining))
 
@@ -92,7 +101,7 @@ class Replayer:
         duration = self.options.duration_s
         end = None if duration is None else round(duration * NS_PER_S)
         clock_period = 1.0 / self.options.clock_hz if self.options.clock_hz else None
-        first = None
+        first = last = None
         wall0 = time.monotonic()
         next_clock = wall0
         for topic, _, stamp, raw in read_raw(self.bag, self.topics):
@@ -108,13 +117,18 @@ class Replayer:
                 if clock_period is not None and now >= next_clock:
                     sim_now = first + round((now - wall0) * rate * NS_PER_S)
                     self._publish_clock(min(sim_now, stamp))
-                    next_clock = now + clock_period
+                    next_clock += clock_period
+                    if next_clock <= now:  # fell behind: no burst to catch up
+                        next_clock = now + clock_period
                 if now >= due:
                     break
-                time.sleep(min(due - now, clock_period or 0.01))
-            self._publish_clock(stamp)
+                wake = due if clock_period is None else min(due, next_clock)
+                time.sleep(wake - now)
             self.publishers[topic].publish(raw)
             self.published += 1
+            last = stamp
+        if last is not None:
+            self._publish_clock(last)  # sim time reaches the last message played
 
 
 def replay(bag: str | Path, options: ReplayOptions, log: Callable[[str], None] = print) -> int:
