@@ -233,23 +233,32 @@ def estimate_bearings(
 ) -> tuple[list[BearingMeasurement], float, int]:
     """Bearings alone from a recording's CSI (its first ``duration_s``): bearings, CPU s, frames.
 
-    For comparing bearing algorithms on the same CSI without running the graph.
+    For comparing bearing algorithms on the same CSI without running the graph; frames are
+    handed over in the same chunks as in :func:`run_pipeline`.
     """
     estimator = BearingEstimator(config, log=lambda _: None)
     bearings: list[BearingMeasurement] = []
+    chunk: list[CsiFrame] = []
     cpu, frames, first = 0.0, 0, None
+
+    def flush() -> float:
+        t0 = time.process_time()
+        bearings.extend(estimator.add_batch(chunk))
+        chunk.clear()
+        return time.process_time() - t0
+
     for m in read_messages(bag, [config.csi_topic]):
         first = m.stamp_ns if first is None else first
         if duration_s is not None and m.stamp_ns - first > duration_s * NS_PER_S:
             break
+        if chunk and m.stamp_ns - chunk[0].stamp_ns >= CSI_CHUNK_NS:
+            cpu += flush()
         try:
-            frame = frame_from_wifi(m.msg)
+            chunk.append(frame_from_wifi(m.msg))
         except ValueError:
             continue
         frames += 1
-        t0 = time.process_time()
-        bearings.extend(estimator.add(frame))
-        cpu += time.process_time() - t0
+    cpu += flush()
     return bearings, cpu, frames
 
 
