@@ -6,10 +6,11 @@ from types import TracebackType
 from typing import Any, NamedTuple
 
 from rosbags.highlevel import AnyReader
+from rosbags.rosbag1 import Writer as Ros1Writer
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys.store import Typestore
 
-from wais_ros.bags.types import ros2_typestore
+from wais_ros.bags.types import ros1_typestore, ros2_typestore
 from wais_ros.errors import WaisError
 
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
@@ -104,7 +105,8 @@ class BagWriter:
     """A rosbag2 recording (mcap or sqlite3, format version 8 as Jazzy's rosbag2 writes).
 
     ``write(topic, msgtype, stamp_ns, msg)`` serialises a rosbags message; ``write_raw`` takes
-    CDR bytes. Connections are made on first use of a topic.
+    serialised bytes. Connections are made on first use of a topic. :class:`Ros1BagWriter`
+    writes a ROS 1 ``.bag`` the same way.
     """
 
     def __init__(
@@ -112,11 +114,14 @@ class BagWriter:
     ) -> None:
         if storage not in STORAGES:
             raise WaisError(f"unknown storage '{storage}' (use mcap or sqlite3)")
+        self._start(path, store or ros2_typestore())
+        self._writer = Writer(self.path, version=8, storage_plugin=STORAGES[storage])
+
+    def _start(self, path: str | Path, store: Typestore) -> None:
         self.path = Path(path)
         if self.path.exists():
             raise WaisError(f"output already exists: {self.path}")
-        self.store = store or ros2_typestore()
-        self._writer = Writer(self.path, version=8, storage_plugin=STORAGES[storage])
+        self.store = store
         self._connections: dict[str, Any] = {}
         self.counts: dict[str, int] = {}
 
@@ -140,5 +145,19 @@ class BagWriter:
         self._writer.write(conn, int(stamp_ns), data)
         self.counts[topic] = self.counts.get(topic, 0) + 1
 
+    def serialize(self, msg: Any, msgtype: str) -> bytes:
+        return self.store.serialize_cdr(msg, msgtype)
+
     def write(self, topic: str, msgtype: str, stamp_ns: int, msg: Any) -> None:
-        self.write_raw(topic, msgtype, stamp_ns, self.store.serialize_cdr(msg, msgtype))
+        self.write_raw(topic, msgtype, stamp_ns, self.serialize(msg, msgtype))
+
+
+class Ros1BagWriter(BagWriter):
+    """A ROS 1 ``.bag`` (as the WAIS dataset's), with ROS 1 types and serialisation."""
+
+    def __init__(self, path: str | Path) -> None:
+        self._start(path, ros1_typestore())
+        self._writer = Ros1Writer(self.path)
+
+    def serialize(self, msg: Any, msgtype: str) -> bytes:
+        return self.store.serialize_ros1(msg, msgtype)

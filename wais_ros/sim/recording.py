@@ -6,13 +6,11 @@ run the pipeline on it.
 """
 
 from pathlib import Path
-from types import TracebackType
 from typing import Any
 
 import yaml
-from rosbags.rosbag1 import Writer as Ros1Writer
 
-from wais_ros.bags.io import STORAGES, BagWriter
+from wais_ros.bags.io import STORAGES, BagWriter, Ros1BagWriter
 from wais_ros.bags.kit import RosbagsKit
 from wais_ros.bags.types import ros1_typestore
 from wais_ros.errors import WaisError
@@ -31,37 +29,6 @@ class Ros1Kit(RosbagsKit):
         return super().new(msgtype, **fields)
 
 
-class _Ros1BagWriter:
-    """A ROS 1 ``.bag`` with the same ``write(topic, msgtype, stamp_ns, msg)`` as BagWriter."""
-
-    def __init__(self, path: Path) -> None:
-        if path.exists():
-            raise WaisError(f"output already exists: {path}")
-        self.path = path
-        self.store = ros1_typestore()
-        self._writer = Ros1Writer(path)
-        self._connections: dict[str, Any] = {}
-
-    def __enter__(self) -> "_Ros1BagWriter":
-        self._writer.open()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self._writer.close()
-
-    def write(self, topic: str, msgtype: str, stamp_ns: int, msg: Any) -> None:
-        conn = self._connections.get(topic)
-        if conn is None:
-            conn = self._writer.add_connection(topic, msgtype, typestore=self.store)
-            self._connections[topic] = conn
-        self._writer.write(conn, int(stamp_ns), self.store.serialize_ros1(msg, msgtype))
-
-
 def output_paths(out: str | Path, ros1: bool) -> tuple[Path, Path]:
     """``(recording, params file)``: ``BAG/`` and ``BAG/params.yaml``, or ``X.bag`` and
     ``X.params.yaml`` beside it for ROS 1."""
@@ -76,7 +43,7 @@ def output_paths(out: str | Path, ros1: bool) -> tuple[Path, Path]:
 def open_recording(path: Path, storage: str, ros1: bool) -> tuple[Any, RosbagsKit]:
     """A writer (a context manager with ``write``) and the kit that builds its messages."""
     if ros1:
-        return _Ros1BagWriter(path), Ros1Kit()
+        return Ros1BagWriter(path), Ros1Kit()
     if storage not in STORAGES:
         raise WaisError(f"unknown storage '{storage}' (use mcap or sqlite3)")
     writer = BagWriter(path, storage=storage)
