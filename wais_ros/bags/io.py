@@ -1,6 +1,7 @@
 """Open recordings for reading and write rosbag2 recordings, with errors a user can act on."""
 
 from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from types import TracebackType
 from typing import Any, NamedTuple
@@ -36,31 +37,43 @@ def _reader_path(path: Path) -> Path:
     return path
 
 
+@contextmanager
+def _open(path: str | Path) -> Iterator[AnyReader]:
+    """A reader of a rosbag2 or ROS 1 recording; every failure a WaisError naming the file."""
+    path = _reader_path(Path(path))
+    if not path.exists():
+        raise WaisError(f"recording not found: {path}")
+    try:
+        with AnyReader([path], default_typestore=ros2_typestore()) as reader:
+            yield reader
+    except WaisError:
+        raise
+    except Exception as exc:  # rosbags raises several unrelated types for damaged files
+        raise WaisError(f"cannot read recording {path}: {exc}") from exc
+
+
+def _connections(reader: AnyReader, path: str | Path, topics: Iterable[str] | None) -> list:
+    """The reader's connections on ``topics`` (all when None); WaisError if none of them."""
+    if topics is None:
+        return list(reader.connections)
+    wanted = set(topics)
+    connections = [c for c in reader.connections if c.topic in wanted]
+    if not connections:
+        present = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
+        raise WaisError(
+            f"{path} has none of the topics {', '.join(sorted(wanted))} (it has: {present})"
+        )
+    return connections
+
+
 def read_messages(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
     """Every message on ``topics`` (all when None) of a rosbag2 or ROS 1 recording, by time.
 
     WaisError when the recording is missing, unreadable, or has none of the asked topics.
     """
-    path = _reader_path(Path(path))
-    if not path.exists():
-        raise WaisError(f"recording not found: {path}")
-    wanted = None if topics is None else set(topics)
-    try:
-        with AnyReader([path], default_typestore=ros2_typestore()) as reader:
-            connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
-            if wanted is not None and not connections:
-                present = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
-                raise WaisError(
-                    f"{path} has none of the topics {', '.join(sorted(wanted))} (it has: {present})"
-                )
-            for conn, stamp, raw in reader.messages(connections=connections):
-                yield BagMessage(
-                    conn.topic, conn.msgtype, stamp, reader.deserialize(raw, conn.msgtype)
-                )
-    except WaisError:
-        raise
-    except Exception as exc:  # rosbags raises several unrelated types for damaged files
-        raise WaisError(f"cannot read recording {path}: {exc}") from exc
+    with _open(path) as reader:
+        for conn, stamp, raw in reader.messages(connections=_connections(reader, path, topics)):
+            yield BagMessage(conn.topic, conn.msgtype, stamp, reader.deserialize(raw, conn.msgtype))
 
 
 def read_raw(
@@ -70,35 +83,17 @@ def read_raw(
 
     For replaying bytes as they were recorded; ROS 1 bags are refused (convert them first).
     """
-    path = _reader_path(Path(path))
-    if not path.exists():
-        raise WaisError(f"recording not found: {path}")
-    if path.suffix == ".bag":
+    if Path(path).suffix == ".bag":
         raise WaisError(f"{path} is a ROS 1 bag: convert it with `wais ingest {path} --out BAG`")
-    wanted = None if topics is None else set(topics)
-    try:
-        with AnyReader([path], default_typestore=ros2_typestore()) as reader:
-            connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
-            if wanted is not None and not connections:
-                raise WaisError(f"{path} has none of the topics {', '.join(sorted(wanted))}")
-            for conn, stamp, raw in reader.messages(connections=connections):
-                yield conn.topic, conn.msgtype, stamp, bytes(raw)
-    except WaisError:
-        raise
-    except Exception as exc:  # rosbags raises several unrelated types for damaged files
-        raise WaisError(f"cannot read recording {path}: {exc}") from exc
+    with _open(path) as reader:
+        for conn, stamp, raw in reader.messages(connections=_connections(reader, path, topics)):
+            yield conn.topic, conn.msgtype, stamp, bytes(raw)
 
 
 def topics_of(path: str | Path) -> dict[str, str]:
     """``{topic: msgtype}`` of a recording."""
-    path = _reader_path(Path(path))
-    if not path.exists():
-        raise WaisError(f"recording not found: {path}")
-    try:
-        with AnyReader([path], default_typestore=ros2_typestore()) as reader:
-            return {c.topic: c.msgtype for c in reader.connections}
-    except Exception as exc:
-        raise WaisError(f"cannot read recording {path}: {exc}") from exc
+    with _open(path) as reader:
+        return {c.topic: c.msgtype for c in reader.connections}
 
 
 class BagWriter:
