@@ -106,13 +106,42 @@ class _Outputs:
         self.writer.write("/wais/access_points", "rf_msgs/msg/AccessPointMap", stamp_ns, aps)
 
 
+class _ChunkedEstimator:
+    """The estimator, handed CSI frames in :data:`CSI_CHUNK_NS` chunks; counts its CPU."""
+
+    def __init__(self, estimator: BearingEstimator) -> None:
+        self.estimator = estimator
+        self.chunk: list[CsiFrame] = []
+        self.cpu_s = 0.0
+
+    def due(self, stamp_ns: int) -> bool:
+        """Whether a message at ``stamp_ns`` closes the chunk gathered so far."""
+        return bool(self.chunk) and stamp_ns - self.chunk[0].stamp_ns >= CSI_CHUNK_NS
+
+    def add(self, msg: Any) -> bool:
+        """Take a ``Wifi`` message into the chunk; False (and a counted drop) if malformed."""
+        try:
+            self.chunk.append(frame_from_wifi(msg))
+        except ValueError:
+            self.estimator.counters.drop("malformed_wifi")
+            return False
+        return True
+
+    def flush(self) -> list[BearingMeasurement]:
+        """The bearings of the chunk's frames (the same as ``add`` one by one would give)."""
+        t0 = time.process_time()
+        bearings = self.estimator.add_batch(self.chunk)
+        self.cpu_s += time.process_time() - t0
+        self.chunk.clear()
+        return bearings
+
+
 class _Chain:
     """The estimator and the graph, fed one recorded message at a time, as the nodes are."""
 
     def __init__(self, estimator: BearingEstimator, graph: WifiGraph, outputs: _Outputs) -> None:
-        self.estimator, self.graph, self.outputs = estimator, graph, outputs
+        self.csi_chunks, self.graph, self.outputs = _ChunkedEstimator(estimator), graph, outputs
         self.summary = RunSummary(hop_s=estimator.config.hop_s)
-        self.chunk: list[CsiFrame] = []
         self.next_snapshot: int | None = None
 
     def odometry(self, msg: Any) -> None:
@@ -130,10 +159,7 @@ class _Chain:
 
     def csi(self, msg: Any) -> None:
         self.summary.frames += 1
-        try:
-            self.chunk.append(frame_from_wifi(msg))
-        except ValueError:
-            self.estimator.counters.drop("malformed_wifi")
+        self.csi_chunks.add(msg)
 
     def recorded_bearing(self, msg: Any) -> None:
         try:
@@ -142,15 +168,12 @@ class _Chain:
             self.graph.counters.drop("malformed_bearing")
 
     def flush_if_due(self, stamp_ns: int) -> None:
-        if self.chunk and stamp_ns - self.chunk[0].stamp_ns >= CSI_CHUNK_NS:
+        if self.csi_chunks.due(stamp_ns):
             self.flush()
 
     def flush(self) -> None:
-        t0 = time.process_time()
-        bearings = self.estimator.add_batch(self.chunk)
-        self.summary.bearing_cpu_s += time.process_time() - t0
-        self.chunk.clear()
-        self.bearings(bearings, write=True)
+        self.bearings(self.csi_chunks.flush(), write=True)
+        self.summary.bearing_cpu_s = self.csi_chunks.cpu_s
 
     def bearings(self, bearings: list[BearingMeasurement], write: bool) -> None:
         for b in bearings:
@@ -236,30 +259,18 @@ def estimate_bearings(
     For comparing bearing algorithms on the same CSI without running the graph; frames are
     handed over in the same chunks as in :func:`run_pipeline`.
     """
-    estimator = BearingEstimator(config, log=lambda _: None)
+    chunks = _ChunkedEstimator(BearingEstimator(config, log=lambda _: None))
     bearings: list[BearingMeasurement] = []
-    chunk: list[CsiFrame] = []
-    cpu, frames, first = 0.0, 0, None
-
-    def flush() -> float:
-        t0 = time.process_time()
-        bearings.extend(estimator.add_batch(chunk))
-        chunk.clear()
-        return time.process_time() - t0
-
+    frames, first = 0, None
     for m in read_messages(bag, [config.csi_topic]):
         first = m.stamp_ns if first is None else first
         if duration_s is not None and m.stamp_ns - first > duration_s * NS_PER_S:
             break
-        if chunk and m.stamp_ns - chunk[0].stamp_ns >= CSI_CHUNK_NS:
-            cpu += flush()
-        try:
-            chunk.append(frame_from_wifi(m.msg))
-        except ValueError:
-            continue
-        frames += 1
-    cpu += flush()
-    return bearings, cpu, frames
+        if chunks.due(m.stamp_ns):
+            bearings.extend(chunks.flush())
+        frames += chunks.add(m.msg)
+    bearings.extend(chunks.flush())
+    return bearings, chunks.cpu_s, frames
 
 
 def read_summary(out: str | Path) -> RunSummary | None:
