@@ -106,6 +106,8 @@ wifi_graph_node:
     # seconds either side of a bearing whose bearings of the same AP judge it
     outlier_window: 1.0
     # Huber threshold of the bearing factors, in sigmas
+    use_elevation: true
+    elevation_min: 0.1
     huber_k: 1.345
     # use the growth of the message covariance between keyframes when positive definite
     use_odom_covariance: true

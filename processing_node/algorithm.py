@@ -1,7 +1,7 @@
 """What every bearing algorithm provides to the estimator."""
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -9,13 +9,23 @@ from processing_node.band import Band
 from processing_node.search import BearingSearch
 
 
+class Arrival(NamedTuple):
+    """The direct path a window's bearing algorithm found."""
+
+    #: bearing in the radio frame, radians in (-pi, pi]
+    aoa: float
+    #: the largest eigenvalue's share of the window's spatial covariance (any algorithm)
+    confidence: float
+    #: radians above the radio's x-y plane; NaN from algorithms that do not measure it
+    elevation: float = float("nan")
+
+
 class BearingAlgorithm:
-    """Per-packet features computed once on arrival, and a bearing from a window of them.
+    """Per-packet features computed once on arrival, and an :class:`Arrival` from a window.
 
     ``features`` takes the clean CSI of a batch of packets ``(F, n_sub, n_rx, n_tx)``;
-    ``bearing`` returns ``(aoa, confidence)`` with the confidence the largest eigenvalue's
-    share of the window's spatial covariance (comparable across algorithms). ``bearings``
-    serves many windows of one band at once; algorithms that can, vectorise it.
+    ``bearing`` returns the window's arrival. ``bearings`` serves many windows of one band at
+    once; algorithms that can, vectorise it.
     """
 
     name = ""
@@ -27,8 +37,8 @@ class BearingAlgorithm:
     def features(self, csi: np.ndarray, band: Band) -> Sequence[Any]:
         raise NotImplementedError
 
-    def bearing(self, features: list[Any], band: Band) -> tuple[float, float]:
+    def bearing(self, features: list[Any], band: Band) -> Arrival:
         return self.bearings([features], band)[0]
 
-    def bearings(self, windows: list[list[Any]], band: Band) -> list[tuple[float, float]]:
+    def bearings(self, windows: list[list[Any]], band: Band) -> list[Arrival]:
         return [self.bearing(window, band) for window in windows]

@@ -28,6 +28,12 @@ from wais_ros.time import s_to_ns
 ALGORITHMS = {cls.name: cls for cls in (Pcab, Fft2d, Music, SpotFi)}
 #: frames prepared together at most (large batches fall out of the CPU caches)
 CHUNK = 64
+#: elevations below this count as this one for their std (radians)
+ELEVATION_FLOOR = np.radians(1.0)
+#: multipath moves the azimuth more than the elevation: on simulated `office` (seed 2, windows
+#: of confidence >= 0.8) elevation errors are 0.3x what the azimuth's std predicts, so scaled
+#: they are as conservative as the azimuth's (median |error| / sigma ~0.3 for both)
+ELEVATION_SIGMA_RATIO = 0.3
 
 
 def _positions(config: ProcessingConfig) -> np.ndarray:
@@ -48,6 +54,15 @@ def _check_numbers(config: ProcessingConfig) -> None:
         raise ConfigError("min_confidence must lie in [0, 1]")
     if not config.dead_antenna_db < 0.0:
         raise ConfigError("dead_antenna_db must be negative (dB below the strongest antenna)")
+
+
+def elevation_sigma(aoa_sigma: float, elevation: float) -> float:
+    """Std of an elevation from its azimuth's, ``sigma_aoa / tan(elevation)`` (see
+    processing_node.pcab) times :data:`ELEVATION_SIGMA_RATIO`, the elevation floored at 1 deg;
+    NaN without an elevation."""
+    if not np.isfinite(elevation):
+        return float("nan")
+    return float(ELEVATION_SIGMA_RATIO * aoa_sigma / np.tan(max(elevation, ELEVATION_FLOOR)))
 
 
 class BearingEstimator:
@@ -180,11 +195,13 @@ class BearingEstimator:
             by_band.setdefault(band, []).append(i)
         for band, members in by_band.items():
             results = self.algorithm.bearings([ready[i][1] for i in members], band)
-            for i, (aoa, confidence) in zip(members, results, strict=True):
+            for i, arrival in zip(members, results, strict=True):
                 bearing = ready[i][0]
-                bearing.aoa = aoa
-                bearing.confidence = confidence
-                bearing.sigma = self.sigma_of(confidence)
+                bearing.aoa = arrival.aoa
+                bearing.confidence = arrival.confidence
+                bearing.sigma = self.sigma_of(arrival.confidence)
+                bearing.elevation = arrival.elevation
+                bearing.elevation_sigma = elevation_sigma(bearing.sigma, arrival.elevation)
 
     def _static_refusal(self, frame: CsiFrame) -> str | None:
         """Why a frame is unusable before any numeric work (RSSI, sizes, channel), or None."""

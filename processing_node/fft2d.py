@@ -10,7 +10,7 @@ grid at that peak's delay. The cost per packet grows with subcarriers x angles x
 
 import numpy as np
 
-from processing_node.algorithm import BearingAlgorithm
+from processing_node.algorithm import Arrival, BearingAlgorithm
 from processing_node.band import Band
 from processing_node.csi_math import packet_covariances, principal_vector
 from processing_node.pcab import SteeringTable
@@ -33,7 +33,7 @@ class Fft2d(BearingAlgorithm):
         """Per packet of ``(F, n_sub, n_rx, n_tx)``: its CSI, streams first."""
         return list(csi.transpose(0, 3, 1, 2))
 
-    def bearing(self, features: list[np.ndarray], band: Band) -> tuple[float, float]:
+    def bearing(self, features: list[np.ndarray], band: Band) -> Arrival:
         csi = np.concatenate(features, axis=0)  # (packets x streams, n_sub, n_rx)
         n_fft = OVERSAMPLE * band.n_raw
         slots = np.mod(band.subcarriers, n_fft)
@@ -51,4 +51,4 @@ class Fft2d(BearingAlgorithm):
 
         theta = float(self.search.best(profile[tau_bin][None], at_peak_delay)[0])
         cov = packet_covariances(np.stack(features).transpose(0, 2, 3, 1)).sum(axis=0)
-        return theta, principal_vector(cov)[1]
+        return Arrival(theta, principal_vector(cov)[1])

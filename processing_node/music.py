@@ -8,7 +8,7 @@ taken as the direct path.
 
 import numpy as np
 
-from processing_node.algorithm import BearingAlgorithm
+from processing_node.algorithm import Arrival, BearingAlgorithm
 from processing_node.band import Band
 from processing_node.csi_math import packet_covariances
 from processing_node.pcab import SteeringTable
@@ -36,7 +36,7 @@ class Music(BearingAlgorithm):
     def features(self, csi: np.ndarray, band: Band) -> np.ndarray:
         return packet_covariances(csi)
 
-    def bearing(self, features: list[np.ndarray], band: Band) -> tuple[float, float]:
+    def bearing(self, features: list[np.ndarray], band: Band) -> Arrival:
         cov = np.sum(features, axis=0)
         values, vectors = np.linalg.eigh(cov)
         noise = vectors[:, : self.n_rx - signal_paths(values, self.n_rx)]
@@ -49,4 +49,4 @@ class Music(BearingAlgorithm):
             pseudo_spectrum(self.table.coarse(freq))[None],
             lambda index: pseudo_spectrum(self.table.fine(freq)[index]),
         )[0]
-        return float(theta), float(values[-1] / values.sum())
+        return Arrival(float(theta), float(values[-1] / values.sum()))

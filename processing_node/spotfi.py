@@ -13,10 +13,8 @@ Slow by nature (a 2D spectrum per packet); WiROS's version of this is broken, th
 from functools import cache
 
 import numpy as np
-from scipy.cluster.hierarchy import fcluster, linkage
-from scipy.ndimage import maximum_filter
 
-from processing_node.algorithm import BearingAlgorithm
+from processing_node.algorithm import Arrival, BearingAlgorithm
 from processing_node.band import Band
 from processing_node.csi_math import packet_covariance, principal_vector, remove_common_delay
 from processing_node.search import BearingSearch
@@ -105,16 +103,18 @@ class SpotFi(BearingAlgorithm):
         peaks = _peaks(spectrum, self.search.coarse, self.taus, self.search.full_circle)
         return peaks, packet_covariance(csi)
 
-    def bearing(self, features: list, band: Band) -> tuple[float, float]:
+    def bearing(self, features: list, band: Band) -> Arrival:
         peaks = np.array([p for packet_peaks, _ in features for p in packet_peaks])
         share = principal_vector(np.sum([cov for _, cov in features], axis=0))[1]
-        return _direct_path(peaks, len(features)), share
+        return Arrival(_direct_path(peaks, len(features)), share)
 
 
 def _peaks(
     spectrum: np.ndarray, thetas: np.ndarray, taus: np.ndarray, wrap: bool
 ) -> list[tuple[float, float]]:
     """The strongest local maxima of a (theta, tau) spectrum."""
+    from scipy.ndimage import maximum_filter  # here: scipy costs ~35 MB in nodes not using SpotFi
+
     mode = ("wrap", "nearest") if wrap else ("nearest", "nearest")
     local = spectrum == maximum_filter(spectrum, size=3, mode=mode)
     i, j = np.nonzero(local)
@@ -126,6 +126,8 @@ def _direct_path(peaks: np.ndarray, n_packets: int) -> float:
     """Circular mean bearing of the cluster SpotFi's likelihood ranks first."""
     if len(peaks) == 1:
         return float(peaks[0, 0])
+    from scipy.cluster.hierarchy import fcluster, linkage  # here: see _peaks
+
     points = np.column_stack([np.cos(peaks[:, 0]), np.sin(peaks[:, 0]), peaks[:, 1] / TAU_SCALE_S])
     labels = fcluster(linkage(points, method="average"), CLUSTER_DISTANCE, criterion="distance")
     best, best_score = 0.0, -np.inf

@@ -70,5 +70,7 @@ def rf_msgs_samples(store: Typestore, header_type: str = "std_msgs/msg/Header") 
             sigma=0.05,
             n_packets=20,
             calibrated=True,
+            elevation=0.41,
+            elevation_sigma=0.03,
         ),
     }

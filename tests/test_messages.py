@@ -67,7 +67,9 @@ def test_wifi_with_inconsistent_sizes_is_rejected():
 
 @pytest.mark.parametrize("kit", sorted(KITS))
 def test_bearing_and_quality_round_trip(kit):
-    b = BearingMeasurement(5, MAC, 0.5, [-40, -41], 3, 9, 4, 1, "radio", 0.8, 0.05, 20, False)
+    b = BearingMeasurement(
+        5, MAC, 0.5, [-40, -41], 3, 9, 4, 1, "radio", 0.8, 0.05, 20, False, 0.3, 0.02
+    )
     k = KITS[kit]()
     back = bearing_from_msg(bearing_msg(k, b), bearing_quality_msg(k, b))
     assert back == b

@@ -63,6 +63,29 @@ class BearingMeasurement:
     sigma: float = 0.1
     n_packets: int = 0
     calibrated: bool = True
+    #: elevation above the radio's x-y plane, radians in [0, pi/2]; NaN when not measured
+    elevation: float = float("nan")
+    #: suggested standard deviation of ``elevation``, radians
+    elevation_sigma: float = float("nan")
+
+
+@dataclass
+class BearingQuality:
+    """What a ``BearingQuality`` message adds to its bearing (the fields of the same names)."""
+
+    confidence: float
+    sigma: float
+    n_packets: int
+    calibrated: bool
+    elevation: float = float("nan")
+    elevation_sigma: float = float("nan")
+
+    def apply_to(self, b: BearingMeasurement) -> BearingMeasurement:
+        """``b`` with these fields set (in place)."""
+        b.confidence, b.sigma = self.confidence, self.sigma
+        b.n_packets, b.calibrated = self.n_packets, self.calibrated
+        b.elevation, b.elevation_sigma = self.elevation, self.elevation_sigma
+        return b
 
 
 @dataclass

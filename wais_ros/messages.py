@@ -12,6 +12,7 @@ import numpy as np
 from wais_ros.measurements import (
     AccessPointEstimate,
     BearingMeasurement,
+    BearingQuality,
     CsiFrame,
     OdometrySample,
     TransformSample,
@@ -173,6 +174,8 @@ def bearing_quality_msg(kit: MessageKit, b: BearingMeasurement) -> Any:
         sigma=float(b.sigma),
         n_packets=int(b.n_packets),
         calibrated=bool(b.calibrated),
+        elevation=float(b.elevation),
+        elevation_sigma=float(b.elevation_sigma),
     )
 
 
@@ -195,12 +198,19 @@ def bearing_from_msg(msg: Any, quality: Any | None = None) -> BearingMeasurement
         n_tx=int(msg.n_tx),
         frame_id=str(msg.header.frame_id),
     )
-    if quality is not None:
-        b.confidence = float(quality.confidence)
-        b.sigma = float(quality.sigma)
-        b.n_packets = int(quality.n_packets)
-        b.calibrated = bool(quality.calibrated)
-    return b
+    return b if quality is None else quality_from_msg(quality).apply_to(b)
+
+
+def quality_from_msg(msg: Any) -> BearingQuality:
+    """The fields of a ``BearingQuality`` message."""
+    return BearingQuality(
+        confidence=float(msg.confidence),
+        sigma=float(msg.sigma),
+        n_packets=int(msg.n_packets),
+        calibrated=bool(msg.calibrated),
+        elevation=float(msg.elevation),
+        elevation_sigma=float(msg.elevation_sigma),
+    )
 
 
 # ----------------------------------------------------------------------------- odometry

@@ -46,6 +46,16 @@ class GraphConfig:
     outlier_window: float = param(
         1.0, "seconds either side of a bearing whose bearings of the same AP judge it"
     )
+    use_elevation: bool = param(
+        True,
+        "weigh the elevation a bearing carries (BearingQuality.elevation): with ap_height it "
+        "observes the map's scale; false = azimuths only, as the paper",
+    )
+    elevation_min: float = param(
+        0.1,
+        "radians; lower elevations are not used (a planar array saturates at the horizon: "
+        "there the measured elevation is biased low)",
+    )
     huber_k: float = param(1.345, "Huber threshold of the bearing factors, in sigmas")
     use_odom_covariance: bool = param(
         True, "use the growth of the message covariance between keyframes when positive definite"

@@ -1,14 +1,16 @@
 """The factors of the Wi-Fi graph (the WAIS paper, Section 4.2, Eq. 1-2).
 
-Odometry: ``BetweenFactorPose3`` between consecutive keyframes. Bearing: the paper's Eq. 1 with
-the elevation ignored, ``Local(TransformTo(x_j, p_i))`` restricted to azimuth. We write it as the
-gnomonic projection of the AP onto the line tangent to the measured direction: a pinhole
-"camera" at the radio (at the bearing's own stamp: keyframe composed with the odometry delta and
-``radio_pose``) whose optical axis points along the measured azimuth. Its horizontal image
-coordinate is ``-tan(azimuth error)`` whatever the AP's elevation, the vertical one carries no
-weight. This is GTSAM's C++ ``GenericProjectionFactor`` with ``body_P_sensor``: no Python callback
-in the optimiser's inner loop. An AP more than 90 degrees off the measured direction gives a
-constant error and no gradient (an outlier the Huber model would down-weight anyway).
+Odometry: ``BetweenFactorPose3`` between consecutive keyframes. Bearing: the paper's Eq. 1,
+``Local(TransformTo(x_j, p_i))``, written as the gnomonic projection of the AP onto the plane
+tangent to the measured direction: a pinhole "camera" at the radio (at the bearing's own stamp:
+keyframe composed with the odometry delta and ``radio_pose``) whose optical axis points along
+the measured azimuth, level. Its horizontal image coordinate is ``-tan(azimuth error)`` whatever
+the AP's elevation; its vertical one is ``-tan(elevation)``. The paper ignores the elevation
+(no weight on the vertical coordinate); we weigh it when the bearing carries one, because it is
+what observes the map's scale (with the AP height prior). This is GTSAM's C++
+``GenericProjectionFactor`` with ``body_P_sensor``: no Python callback in the optimiser's inner
+loop. An AP more than 90 degrees off the measured direction gives a constant error and no
+gradient (an outlier the Huber model would down-weight anyway).
 """
 
 import gtsam
@@ -19,13 +21,22 @@ from wifi_graph_node.poses import ros_covariance_to_gtsam
 #: radio frame (x forward, y left, z up) -> camera frame (z along x, x along -y, y along -z)
 _RADIO_R_CAMERA = gtsam.Rot3(np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]))
 _UNIT_CAMERA = gtsam.Cal3_S2(1.0, 1.0, 0.0, 0.0, 0.0)
-#: weight of the vertical image coordinate: none (the elevation is ignored, as the paper)
+#: weight of the vertical image coordinate of a bearing without elevation (as the paper)
 _NO_WEIGHT = 0.0
 
 
-def bearing_noise(sigma: float, huber_k: float) -> gtsam.noiseModel.Base:
-    """Huber-robust noise of one azimuth of standard deviation ``sigma`` (radians)."""
-    base = gtsam.noiseModel.Diagonal.Precisions(np.array([1.0 / sigma**2, _NO_WEIGHT]))
+def bearing_noise(
+    sigma: float,
+    huber_k: float,
+    elevation: float = float("nan"),
+    elevation_sigma: float = float("nan"),
+) -> gtsam.noiseModel.Base:
+    """Huber-robust noise of one azimuth of std ``sigma`` and, when finite, an elevation of std
+    ``elevation_sigma`` (radians): ``tan`` stretches it by ``1 / cos^2(elevation)``."""
+    vertical = _NO_WEIGHT
+    if np.isfinite(elevation) and np.isfinite(elevation_sigma) and elevation_sigma > 0:
+        vertical = (np.cos(elevation) ** 2 / elevation_sigma) ** 2
+    base = gtsam.noiseModel.Diagonal.Precisions(np.array([1.0 / sigma**2, vertical]))
     return gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(huber_k), base)
 
 
@@ -42,10 +53,13 @@ def bearing_factor(
     body_P_radio: gtsam.Pose3,
     aoa: float,
     noise: gtsam.noiseModel.Base,
+    elevation: float = float("nan"),
 ) -> gtsam.NonlinearFactor:
-    """The azimuth ``aoa`` of AP ``ap_key`` seen by the radio at ``body_P_radio`` of a keyframe."""
+    """The azimuth ``aoa`` (and the elevation, if finite and weighed by ``noise``) of AP
+    ``ap_key`` seen by the radio at ``body_P_radio`` of a keyframe."""
+    vertical = -np.tan(elevation) if np.isfinite(elevation) else 0.0
     return gtsam.GenericProjectionFactorCal3_S2(
-        np.zeros(2),
+        np.array([0.0, vertical]),
         noise,
         pose_key,
         ap_key,

@@ -48,6 +48,8 @@ from wifi_graph_node.smoother import (
 _MAX_INIT_STD = 1.5
 #: horizontal std of the prior that keeps a triangulated AP determined (effectively none)
 _FREE_HORIZONTAL_SIGMA = 1e3
+#: elevations below this weigh as this one (radians; at the horizon an elevation says nothing)
+_ELEVATION_FLOOR = np.radians(1.0)
 #: a re-triangulation closer than this (m) to the current AP is no reason to restart it
 _MIN_REINIT_MOVE = 2.0
 #: an AP is re-initialised at most this many times
@@ -80,6 +82,9 @@ class _Bearing:
     aoa: float
     sigma: float
     rssi: float
+    #: radians, and its std; NaN when the bearing has none (or elevations are not used)
+    elevation: float = float("nan")
+    elevation_sigma: float = float("nan")
 
 
 @dataclass
@@ -459,6 +464,7 @@ class WifiGraph:
                     touched.append(ap)
                 continue
             self._watch_residual(ap, attached, new_kf, new_pose)
+            self._weigh_elevation_at_estimate(ap, attached, new_kf, new_pose)
             ap.bearings.append(attached)
             new_factors.append(self._bearing_factor(ap, attached))
         started = [ap for ap in touched if self._try_start(ap, values, new_kf, new_pose)]
@@ -500,16 +506,21 @@ class WifiGraph:
         if odom_at is None:
             self.counters.drop("bearing_outside_odometry")
             return None
-        sigma = b.sigma if np.isfinite(b.sigma) and b.sigma > 0 else self.config.bearing_sigma
-        sigma = max(sigma, self.config.bearing_sigma_min)
+        given = b.sigma if np.isfinite(b.sigma) and b.sigma > 0 else self.config.bearing_sigma
+        sigma = max(given, self.config.bearing_sigma_min)
         rssi = float(max(b.rssi)) if len(b.rssi) else float("nan")
         body_P_radio = kf.odom.between(odom_at).compose(self._radio)
-        return _Bearing(b.stamp_ns, kf.index, body_P_radio, float(b.aoa), sigma, rssi)
+        attached = _Bearing(b.stamp_ns, kf.index, body_P_radio, float(b.aoa), sigma, rssi)
+        if self.config.use_elevation and b.elevation >= self.config.elevation_min:
+            # trusted no more than its azimuth: the same floor stretches both stds
+            attached.elevation = float(b.elevation)
+            attached.elevation_sigma = float(b.elevation_sigma) * sigma / given
+        return attached
 
     def _bearing_factor(self, ap: _AccessPoint, b: _Bearing) -> gtsam.NonlinearFactor:
-        noise = factors.bearing_noise(b.sigma, self.config.huber_k)
+        noise = factors.bearing_noise(b.sigma, self.config.huber_k, b.elevation, b.elevation_sigma)
         return factors.bearing_factor(
-            pose_key(b.keyframe), ap.key, b.radio_in_keyframe, b.aoa, noise
+            pose_key(b.keyframe), ap.key, b.radio_in_keyframe, b.aoa, noise, b.elevation
         )
 
     def _ap_factors(self, ap: _AccessPoint) -> list[gtsam.NonlinearFactor]:
@@ -608,6 +619,20 @@ class WifiGraph:
         residual = abs(factors.azimuth_residual(world_radio, b.aoa, self._ap_estimate(ap.key)))
         ap.residuals.append(residual)
         ap.since_check += 1
+
+    def _weigh_elevation_at_estimate(
+        self, ap: _AccessPoint, b: _Bearing, new_kf: Keyframe, new_pose: gtsam.Pose3
+    ) -> None:
+        """Give an elevation the std of the elevation the estimate predicts, not of the measured
+        one. ``BearingQuality.elevation_sigma`` scales as ``1 / tan(elevation)``: weighed at the
+        measured value, elevations that noise pushed up would count more than those it pushed
+        down, and shrink the map."""
+        if not np.isfinite(b.elevation):
+            return
+        local = self._world_radio(b, new_kf, new_pose).transformTo(self._ap_estimate(ap.key))
+        predicted = np.arctan2(local[2], np.hypot(local[0], local[1]))
+        floor = _ELEVATION_FLOOR
+        b.elevation_sigma *= np.tan(max(b.elevation, floor)) / np.tan(max(predicted, floor))
 
     def _insert_loaded_aps(self, values: gtsam.Values) -> list[_AccessPoint]:
         started = []

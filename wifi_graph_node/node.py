@@ -27,7 +27,7 @@ from wais_ros.time import stamp_to_ns
 from wifi_graph_node.ap_map import uncertainty_ellipsoid
 from wifi_graph_node.config import GraphConfig
 from wifi_graph_node.graph import WifiGraph
-from wifi_graph_node.pairing import BearingPairer, Quality
+from wifi_graph_node.pairing import BearingPairer
 
 #: lossless both ways (FACTS.md section 1): a recorder of /wais/odometry misses nothing
 RELIABLE_ALL = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL)
@@ -129,9 +129,7 @@ class WifiGraphNode(Node):
             self.graph.add_bearing(paired)
 
     def on_quality(self, msg: BearingQuality) -> None:
-        quality = Quality(
-            float(msg.confidence), float(msg.sigma), int(msg.n_packets), bool(msg.calibrated)
-        )
+        quality = messages.quality_from_msg(msg)
         for paired in self.pairer.add_quality(
             stamp_to_ns(msg.header.stamp), bytes(msg.txmac), quality
         ):

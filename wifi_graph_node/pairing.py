@@ -5,20 +5,8 @@ time odometry passes its stamp plus ``wait`` goes on alone, with the default sig
 still reaches the graph before its ``bearing_delay`` is up.
 """
 
-from dataclasses import dataclass
-
 from wais_ros.counters import Counters
-from wais_ros.measurements import BearingMeasurement
-
-
-@dataclass
-class Quality:
-    """What a ``BearingQuality`` adds to its bearing."""
-
-    confidence: float
-    sigma: float
-    n_packets: int
-    calibrated: bool
+from wais_ros.measurements import BearingMeasurement, BearingQuality
 
 
 class BearingPairer:
@@ -29,7 +17,7 @@ class BearingPairer:
         self.wait_ns = wait_ns
         self.counters = counters
         self._bearings: dict[tuple[int, bytes], BearingMeasurement] = {}
-        self._qualities: dict[tuple[int, bytes], Quality] = {}
+        self._qualities: dict[tuple[int, bytes], BearingQuality] = {}
 
     def add_bearing(self, b: BearingMeasurement) -> list[BearingMeasurement]:
         key = (b.stamp_ns, bytes(b.txmac))
@@ -37,17 +25,17 @@ class BearingPairer:
         if quality is None:
             self._bearings[key] = b
             return []
-        return [self._merge(b, quality)]
+        return [quality.apply_to(b)]
 
     def add_quality(
-        self, stamp_ns: int, txmac: bytes, quality: Quality
+        self, stamp_ns: int, txmac: bytes, quality: BearingQuality
     ) -> list[BearingMeasurement]:
         key = (stamp_ns, bytes(txmac))
         b = self._bearings.pop(key, None)
         if b is None:
             self._qualities[key] = quality
             return []
-        return [self._merge(b, quality)]
+        return [quality.apply_to(b)]
 
     def flush(self, odom_stamp_ns: int) -> list[BearingMeasurement]:
         """Bearings whose quality is overdue, with the default sigma; stale qualities go."""
@@ -63,9 +51,3 @@ class BearingPairer:
             del self._qualities[key]
             self.counters.drop("quality_without_bearing")
         return out
-
-    @staticmethod
-    def _merge(b: BearingMeasurement, q: Quality) -> BearingMeasurement:
-        b.confidence, b.sigma = q.confidence, q.sigma
-        b.n_packets, b.calibrated = q.n_packets, q.calibrated
-        return b

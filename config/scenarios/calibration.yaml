@@ -13,6 +13,7 @@ materials:
 floor:
   origin: [0.0, 0.0]
   size: [14.0, 14.0]
+  ap_mount_height: 0.8
   walls:
     - {from: [0, 0], to: [14, 0], material: absorber}
     - {from: [14, 0], to: [14, 14], material: absorber}

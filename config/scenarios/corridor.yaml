@@ -13,6 +13,7 @@ materials:                   # thick walls: the way round through a door can bea
 floor:
   origin: [0.0, 0.0]
   size: [40.0, 8.0]
+  ap_mount_height: 2.6
   walls:
     - {from: [0, 0], to: [40, 0], material: concrete}
     - {from: [40, 0], to: [40, 8], material: concrete}

@@ -19,6 +19,7 @@ materials:                   # losses in dB: through the material, and on reflec
 floor:
   origin: [0.0, 0.0]
   size: [30.0, 20.0]
+  ap_mount_height: 2.6       # what the operator knows: APs hang 2.6 m up (the graph's ap_height)
   walls:                     # vertical, floor to ceiling; door gaps are simply left out
     # outer walls
     - {from: [0, 0], to: [30, 0], material: concrete}

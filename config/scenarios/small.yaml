@@ -12,6 +12,7 @@ materials:
 floor:
   origin: [0.0, 0.0]
   size: [10.0, 8.0]
+  ap_mount_height: 2.4
   walls:
     - {from: [0, 0], to: [10, 0], material: concrete}
     - {from: [10, 0], to: [10, 8], material: concrete}

@@ -10,3 +10,9 @@ float64 sigma
 uint32 n_packets
 # False when no phase compensation was found for this radio and channel.
 bool calibrated
+# Elevation of the direct path above the radio's x-y plane, radians in [0, pi/2]; NaN when the
+# array cannot measure it (a linear array, or an algorithm without elevation). A planar array
+# cannot tell above from below: the AP is taken to be above the radio.
+float64 elevation
+# Suggested standard deviation of elevation, radians (NaN with it).
+float64 elevation_sigma

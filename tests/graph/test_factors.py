@@ -1,4 +1,4 @@
-"""The bearing factor: the paper's azimuth model (Eq. 1, no elevation) with the radio offset."""
+"""The bearing factor: the paper's azimuth model (Eq. 1) with the radio offset; our elevation."""
 
 import gtsam
 import numpy as np
@@ -39,6 +39,27 @@ def test_height_gets_no_weight_and_residual_wraps():
     jacobian = f.linearize(_values(pose, ap)).jacobian()[0]
     assert np.allclose(jacobian[:, -1], 0.0)  # d/d(AP z)
     assert abs(factors.azimuth_residual(pose, np.pi - 0.01, np.array([-1.0, -0.01, 0]))) < 0.03
+
+
+def test_a_measured_elevation_weighs_the_height_with_its_tangent():
+    pose = gtsam.Pose3(gtsam.Rot3.Yaw(-0.4), np.array([2.0, 1.0, 0.0]))
+    radio = pose3_from_xyzrpy([0.1, 0.0, 0.35, 0.0, 0.0, 0.2])
+    ap = np.array([6.0, -1.5, 2.6])
+    local = pose.compose(radio).transformTo(ap)
+    aoa = float(np.arctan2(local[1], local[0]))
+    elevation = float(np.arctan2(local[2], np.hypot(local[0], local[1])))
+    noise = factors.bearing_noise(0.05, 1e9, elevation, 0.02)
+    f = factors.bearing_factor(X0, L0, radio, aoa, noise, elevation)
+    assert np.allclose(f.unwhitenedError(_values(pose, ap)), 0.0, atol=1e-12)
+    # an AP hung 0.5 m lower is seen lower: the vertical error is the tangents' difference
+    lower = ap - np.array([0.0, 0.0, 0.5])
+    seen = np.arctan2(local[2] - 0.5, np.hypot(local[0], local[1]))
+    v = f.unwhitenedError(_values(pose, lower))[1]
+    assert abs(abs(v) - (np.tan(elevation) - np.tan(seen))) < 1e-9
+    # its weight: 1 / (sigma / cos^2), and the height now has a gradient
+    whitened = f.linearize(_values(pose, lower)).jacobian()[0]
+    assert np.abs(whitened[1, -1]) > 0.0
+    assert abs(noise.noise().sigmas()[1] - 0.02 / np.cos(elevation) ** 2) < 1e-12
 
 
 def test_huber_down_weights_an_outlier():

@@ -96,6 +96,27 @@ def test_same_answer_whatever_the_bearing_latency():
     assert np.array_equal(outputs[0], outputs[1])
 
 
+def _extent(samples: list[OdometrySample]) -> float:
+    xy = np.array([s.position[:2] for s in samples])
+    return float(np.sqrt(np.mean(np.sum((xy - xy.mean(axis=0)) ** 2, axis=1))))
+
+
+def test_elevations_and_the_ap_height_correct_the_odometry_scale():
+    # a VIO 5% long that says so in its covariance; APs 2.0-2.4 m above the radio
+    world = make_world(
+        seed=6, duration_s=300.0, scale_error=0.05, elevations=True, covariance="scaled"
+    )
+    heights = [ap.position[2] - world.radio_pose[2] for ap in world.aps]
+    scale_error = {}
+    for use in (True, False):
+        g = _graph(world, use_elevation=use, ap_height=float(np.mean(heights)))
+        feed(g, world)
+        scale_error[use] = abs(_extent(g.path()) / _extent(world.truth) - 1.0)
+    # azimuths alone keep the odometry's scale; elevations against the AP heights fix it
+    assert scale_error[False] > 0.03, scale_error
+    assert scale_error[True] < 0.4 * scale_error[False], scale_error
+
+
 def test_outliers_and_a_vio_jump_in_3d_do_not_break_it():
     world = make_world(
         seed=4, duration_s=360.0, outlier_fraction=0.2, three_d=True, jump_at_s=200.0

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from processing_node import estimator
 from wais_ros.geometry import (
     azimuth_in_frame,
     pose_from_xyzrpy,
@@ -101,6 +102,7 @@ def make_world(
     radio_pose: tuple = (0.1, 0.0, 0.4, 0.0, 0.0, 0.3),
     covariance: str = "growing",
     start_offset: tuple = (2.0, 3.0, 0.2),
+    elevations: bool = False,
 ) -> World:
     """A run through a floor: truth, drifting odometry and noisy bearings, all from geometry."""
     rng = np.random.default_rng(seed)
@@ -160,10 +162,12 @@ def make_world(
             oq = quaternion_from_yaw(yaw)
         # the message covariance grows with the distance travelled (as VIO/wheel stacks publish)
         d = travelled + 1e-3
-        if covariance == "growing":
+        if covariance in ("growing", "scaled"):
             cov = np.diag(
                 [0.015**2 * d, 0.015**2 * d, 0.005**2 * d, 1e-6 * d, 1e-6 * d, 0.005**2 * d]
             )
+            if covariance == "scaled":  # and a VIO's scale uncertainty, growing with distance
+                cov[:2, :2] += np.eye(2) * (scale_error * d) ** 2
         else:
             cov = np.zeros((6, 6))
         odom.append(
@@ -192,6 +196,13 @@ def make_world(
             else:
                 aoa = true_aoa + rng.normal(0.0, sigma)
             aoa = float(np.pi - np.mod(np.pi - aoa, 2 * np.pi))
+            local = T[:3, :3].T @ (ap.position - T[:3, 3])
+            elevation = elevation_sigma = float("nan")
+            if elevations:  # the radio's planar-array elevation, with its std model
+                true_elevation = np.arctan2(local[2], np.hypot(local[0], local[1]))
+                noise = rng.normal(0.0, estimator.elevation_sigma(sigma, true_elevation))
+                elevation = float(np.clip(true_elevation + noise, 0.0, np.pi / 2))
+                elevation_sigma = estimator.elevation_sigma(sigma, elevation)
             distance = np.linalg.norm(ap.position - T[:3, 3])
             rssi = round(-35.0 - 20.0 * np.log10(max(distance, 0.5)) + rng.normal(0.0, 2.0))
             bearings.append(
@@ -203,6 +214,8 @@ def make_world(
                     sigma=sigma,
                     confidence=0.9,
                     frame_id="wifi_radio",
+                    elevation=elevation,
+                    elevation_sigma=elevation_sigma,
                 )
             )
             t += period_ns

@@ -34,6 +34,8 @@ class Path:
     theta: float
     delay_s: float
     gain: complex
+    #: radians above the array's plane: a plane wave's in-plane phases shrink by its cosine
+    elevation: float = 0.0
 
 
 def hardware_offsets(n_rx: int, bw: int, seed: int = 7) -> np.ndarray:
@@ -50,6 +52,7 @@ def channel(positions: np.ndarray, chan: int, bw: int, paths: list[Path]) -> np.
     h = np.zeros((f.size, positions.shape[0]), dtype=np.complex128)
     for p in paths:
         along = positions[:, 0] * np.cos(p.theta) + positions[:, 1] * np.sin(p.theta)
+        along = along * np.cos(p.elevation)
         h += p.gain * np.exp(2j * np.pi * f / C * along[None, :] - 2j * np.pi * f * p.delay_s)
     return h
 

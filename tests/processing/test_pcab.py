@@ -5,7 +5,7 @@ import pytest
 
 from processing_node.config import ProcessingConfig
 from processing_node.csi_math import principal_vector
-from processing_node.estimator import BearingEstimator
+from processing_node.estimator import ELEVATION_SIGMA_RATIO, BearingEstimator
 from tests.processing.channel import SQUARE, ULA, Path, channel, frame, moving_frames
 
 QUIET = {"log": lambda _: None}
@@ -35,6 +35,38 @@ def test_noiseless_single_path_gives_its_bearing_over_the_full_circle(theta_deg)
         assert _error_deg(b.aoa, theta) < 0.05
         assert -np.pi < b.aoa <= np.pi
         assert b.confidence > 0.999
+
+
+@pytest.mark.parametrize(
+    ("theta_deg", "elevation_deg"), [(30.0, 10.0), (-120.0, 35.0), (170.0, 45.0)]
+)
+def test_noiseless_single_path_gives_its_elevation_and_a_std_that_grows_at_the_horizon(
+    theta_deg, elevation_deg
+):
+    rng = np.random.default_rng(2)
+    theta, elevation = np.radians(theta_deg), np.radians(elevation_deg)
+    h = channel(SQUARE, 42, 80, [Path(theta, 30e-9, 1.0, elevation)])
+    frames = [frame(h, 80, rng, 10**9 + i * 10**8, snr_db=200.0) for i in range(6)]
+    bearings = _run(BearingEstimator(ProcessingConfig(), **QUIET), frames)
+    assert bearings
+    for b in bearings:
+        # the azimuth is searched on the horizon: 0.1 deg off at 45 deg elevation
+        assert _error_deg(b.aoa, theta) < 0.15
+        assert abs(np.degrees(b.elevation - elevation)) < 0.3
+        # sigma_aoa / tan(elevation), scaled: an AP overhead pins the range, one far off not
+        assert b.elevation_sigma == pytest.approx(
+            ELEVATION_SIGMA_RATIO * b.sigma / np.tan(b.elevation)
+        )
+
+
+def test_a_linear_array_measures_no_elevation():
+    rng = np.random.default_rng(3)
+    h = channel(ULA, 42, 80, [Path(np.radians(20.0), 30e-9, 1.0, np.radians(30.0))])
+    frames = [frame(h, 80, rng, 10**9 + i * 10**8, snr_db=200.0) for i in range(6)]
+    config = ProcessingConfig(rx_position=_flat(ULA))
+    bearings = _run(BearingEstimator(config, **QUIET), frames)
+    assert bearings
+    assert all(np.isnan(b.elevation) and np.isnan(b.elevation_sigma) for b in bearings)
 
 
 @pytest.mark.parametrize("theta_deg", [-75.0, -20.0, 0.0, 45.0, 80.0])

@@ -113,7 +113,10 @@ def test_params_file_uses_only_existing_parameter_names(small):
                 "rssi_threshold": -65.0,
             }
         },
-        "wifi_graph_node": {"ros__parameters": {"radio_pose": [0.05, 0.0, 0.3, 0.0, 0.0, 0.0]}},
+        "wifi_graph_node": {
+            # ap_height: the scenario's ap_mount_height (2.4 m) above the radio (0.3 m up)
+            "ros__parameters": {"radio_pose": [0.05, 0.0, 0.3, 0.0, 0.0, 0.0], "ap_height": 2.1}
+        },
     }
     from processing_node.config import ProcessingConfig
     from wais_ros.config import load_config

@@ -51,8 +51,11 @@ def open_recording(path: Path, storage: str, ros1: bool) -> tuple[Any, RosbagsKi
 
 
 def params_for(scenario: Scenario) -> dict:
-    """The parameters the pipeline needs for this scenario's radio (existing names only)."""
+    """The parameters the pipeline needs for this scenario's radio and building."""
     radio = scenario.radio
+    graph = {"radio_pose": [float(v) for v in radio.radio_pose]}
+    if scenario.ap_mount_height > 0.0:  # the operator's tape measure: APs above the radio
+        graph["ap_height"] = round(scenario.ap_mount_height - float(radio.radio_pose[2]), 3)
     return {
         "csi_node": {"ros__parameters": {"rx_id": radio.rx_id}},
         "processing_node": {
@@ -62,9 +65,7 @@ def params_for(scenario: Scenario) -> dict:
                 "rssi_threshold": float(radio.rssi_threshold),
             }
         },
-        "wifi_graph_node": {
-            "ros__parameters": {"radio_pose": [float(v) for v in radio.radio_pose]}
-        },
+        "wifi_graph_node": {"ros__parameters": graph},
     }
 
 

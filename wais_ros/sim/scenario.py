@@ -123,6 +123,9 @@ class Scenario:
     channel: ChannelSpec
     robot: RobotSpec
     odometry: OdometrySpec
+    #: what the robot's operator knows of the building: the APs' mounting height above the
+    #: floor (m; 0 = not known), for wifi_graph_node's ap_height
+    ap_mount_height: float = 0.0
     source: str = ""
 
 
@@ -293,6 +296,7 @@ def scenario_from_mapping(raw: dict, source: str = "<scenario>", default_name=""
     size = floor.vector("size", 2)
     if min(size) <= 0:
         raise floor.fail("size", f"must be positive, got {list(size)}")
+    ap_mount_height = floor.number("ap_mount_height", 0.0, 0.0)
 
     materials = {}
     mats = top.section("materials")
@@ -450,5 +454,6 @@ def scenario_from_mapping(raw: dict, source: str = "<scenario>", default_name=""
         channel=channel,
         robot=robot,
         odometry=odometry,
+        ap_mount_height=ap_mount_height,
         source=source,
     )
