@@ -13,6 +13,8 @@ loop. An AP more than 90 degrees off the measured direction gives a constant err
 gradient (an outlier the Huber model would down-weight anyway).
 """
 
+import functools
+
 import gtsam
 import numpy as np
 
@@ -37,7 +39,13 @@ def bearing_noise(
     if np.isfinite(elevation) and np.isfinite(elevation_sigma) and elevation_sigma > 0:
         vertical = (np.cos(elevation) ** 2 / elevation_sigma) ** 2
     base = gtsam.noiseModel.Diagonal.Precisions(np.array([1.0 / sigma**2, vertical]))
-    return gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(huber_k), base)
+    return gtsam.noiseModel.Robust.Create(_huber(huber_k), base)
+
+
+@functools.cache
+def _huber(k: float) -> gtsam.noiseModel.mEstimator.Huber:
+    """One Huber estimator per threshold, shared by every factor (it holds only ``k``)."""
+    return gtsam.noiseModel.mEstimator.Huber.Create(k)
 
 
 def measured_direction(body_P_radio: gtsam.Pose3, aoa: float) -> gtsam.Pose3:

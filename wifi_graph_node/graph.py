@@ -189,6 +189,8 @@ class WifiGraph:
         self._keyframes = Keyframes()
         self._history = OdometryHistory()
         self._buffer: dict[tuple[int, bytes], BearingMeasurement] = {}
+        #: odom-frame directions of buffered bearings, once computed (see _later_directions)
+        self._directions: dict[tuple[int, bytes], float] = {}
         self._cut_ns: int | None = None  # bearings at or before this stamp are in (or late)
         self._last_odom: OdometrySample | None = None
         self._last_odom_pose: gtsam.Pose3 | None = None
@@ -446,10 +448,12 @@ class WifiGraph:
         touched: list[_AccessPoint] = []
         for stamp_ns, txmac in ready:
             b = self._buffer.pop((stamp_ns, txmac))
+            direction = self._directions.pop((stamp_ns, txmac), None)
             attached = self._attach(b)
             if attached is None:
                 continue
-            direction = self._odom_direction(stamp_ns, attached.aoa)
+            if direction is None:
+                direction = self._odom_direction(stamp_ns, attached.aoa)
             if self._gate.is_outlier(txmac, stamp_ns, direction, later.get(txmac, [])):
                 self.counters.drop("bearing_outlier")
                 continue
@@ -463,8 +467,9 @@ class WifiGraph:
                 if ap not in touched:
                     touched.append(ap)
                 continue
-            self._watch_residual(ap, attached, new_kf, new_pose)
-            self._weigh_elevation_at_estimate(ap, attached, new_kf, new_pose)
+            world_radio = self._world_radio(attached, new_kf, new_pose)
+            self._watch_residual(ap, attached, world_radio)
+            self._weigh_elevation_at_estimate(ap, attached, world_radio)
             ap.bearings.append(attached)
             new_factors.append(self._bearing_factor(ap, attached))
         started = [ap for ap in touched if self._try_start(ap, values, new_kf, new_pose)]
@@ -486,15 +491,20 @@ class WifiGraph:
         return float(np.arctan2(d[1], d[0]))
 
     def _later_directions(self, until_ns: int) -> dict[bytes, list[tuple[int, float]]]:
-        """Buffered bearings up to a stamp, per AP: the later neighbours of the ready ones."""
+        """Buffered bearings up to a stamp, per AP: the later neighbours of the ready ones.
+
+        A bearing's direction depends on the odometry at its stamp alone, so it is computed
+        once (a bearing is a later neighbour at several keyframes before its own turn)."""
         later: dict[bytes, list[tuple[int, float]]] = {}
-        for (stamp_ns, txmac), b in sorted(self._buffer.items()):
+        for key, b in sorted(self._buffer.items()):
+            stamp_ns, txmac = key
             if stamp_ns > until_ns:
                 break
-            if self._history.pose_at(stamp_ns) is not None:
-                later.setdefault(txmac, []).append(
-                    (stamp_ns, self._odom_direction(stamp_ns, b.aoa))
-                )
+            direction = self._directions.get(key)
+            if direction is None and self._history.pose_at(stamp_ns) is not None:
+                direction = self._directions[key] = self._odom_direction(stamp_ns, b.aoa)
+            if direction is not None:
+                later.setdefault(txmac, []).append((stamp_ns, direction))
         return later
 
     def _attach(self, b: BearingMeasurement) -> _Bearing | None:
@@ -611,17 +621,14 @@ class WifiGraph:
             f"({position[0]:.2f}, {position[1]:.2f}, {position[2]:.2f})"
         )
 
-    def _watch_residual(
-        self, ap: _AccessPoint, b: _Bearing, new_kf: Keyframe, new_pose: gtsam.Pose3
-    ) -> None:
+    def _watch_residual(self, ap: _AccessPoint, b: _Bearing, world_radio: gtsam.Pose3) -> None:
         """Keep the misfit of a bearing, to notice an AP that started in the wrong place."""
-        world_radio = self._world_radio(b, new_kf, new_pose)
         residual = abs(factors.azimuth_residual(world_radio, b.aoa, self._ap_estimate(ap.key)))
         ap.residuals.append(residual)
         ap.since_check += 1
 
     def _weigh_elevation_at_estimate(
-        self, ap: _AccessPoint, b: _Bearing, new_kf: Keyframe, new_pose: gtsam.Pose3
+        self, ap: _AccessPoint, b: _Bearing, world_radio: gtsam.Pose3
     ) -> None:
         """Give an elevation the std of the elevation the estimate predicts, not of the measured
         one. ``BearingQuality.elevation_sigma`` scales as ``1 / tan(elevation)``: weighed at the
@@ -629,7 +636,7 @@ class WifiGraph:
         down, and shrink the map."""
         if not np.isfinite(b.elevation):
             return
-        local = self._world_radio(b, new_kf, new_pose).transformTo(self._ap_estimate(ap.key))
+        local = world_radio.transformTo(self._ap_estimate(ap.key))
         predicted = np.arctan2(local[2], np.hypot(local[0], local[1]))
         floor = _ELEVATION_FLOOR
         b.elevation_sigma *= np.tan(max(b.elevation, floor)) / np.tan(max(predicted, floor))
