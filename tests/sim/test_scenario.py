@@ -12,7 +12,7 @@ from wais_ros.errors import ConfigError, WaisError
 from wais_ros.sim.channel import propagation_paths
 from wais_ros.sim.floorplan import FloorPlan
 from wais_ros.sim.motion import drive
-from wais_ros.sim.scenario import list_scenarios, load_scenario, scenario_dir
+from wais_ros.sim.scenario import list_scenarios, load_scenario, recording_digest, scenario_dir
 
 NAMES = ["office", "office-calibrated", "calibration", "corridor", "small"]
 
@@ -138,3 +138,14 @@ def test_cli_bad_input_is_one_line_and_exit_2(tmp_path):
         timeout=60,
     )
     assert listed.returncode == 0 and len(listed.stdout.strip().splitlines()) == len(NAMES)
+
+
+def test_recording_digest_follows_the_scenario_and_what_it_extends(tmp_path):
+    base = yaml.safe_load((scenario_dir() / "small.yaml").read_text())
+    (tmp_path / "base.yaml").write_text(yaml.safe_dump(base))
+    (tmp_path / "child.yaml").write_text("extends: base\nduration_s: 30\n")
+    first = recording_digest(tmp_path / "child.yaml")
+    assert recording_digest(tmp_path / "child.yaml") == first
+    base["floor"]["ap_mount_height"] = 2.7  # an edit of the parent changes the child's recording
+    (tmp_path / "base.yaml").write_text(yaml.safe_dump(base))
+    assert recording_digest(tmp_path / "child.yaml") != first

@@ -6,6 +6,7 @@ file lists (mappings merge, lists replace), so ``office-calibrated`` is ``office
 different radio. Every problem is a :class:`ConfigError` naming the field.
 """
 
+import hashlib
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -198,6 +199,16 @@ def _read_raw(path: Path, seen: tuple[Path, ...] = ()) -> dict:
     if not parent_path.is_file():
         parent_path = resolve_scenario_path(parent)
     return _merge(_read_raw(parent_path, (*seen, path.resolve())), raw)
+
+
+def recording_digest(name_or_path: str | Path) -> str:
+    """A short digest of what a recording of this scenario is made from: the scenario file
+    (with what it extends) and the simulator's source. Caches of recordings key on it."""
+    raw = _read_raw(resolve_scenario_path(name_or_path))
+    digest = hashlib.sha256(yaml.safe_dump(raw, sort_keys=True).encode())
+    for source in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(source.read_bytes())
+    return digest.hexdigest()[:10]
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
