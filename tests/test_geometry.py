@@ -34,3 +34,25 @@ def test_radio_pose_composes_with_the_body_pose():
     T = body @ radio
     assert np.isclose(yaw_of_quaternion(quaternion_of(T)), 0.3 + np.pi / 2)
     assert np.allclose(invert(T) @ T, np.eye(4))
+
+
+def test_half_turns_and_rpy_axes_by_hand():
+    # 180 degrees about x: the trace is -1, the branch where the w-based formula fails
+    assert np.allclose(pose_matrix(np.zeros(3), [1.0, 0.0, 0.0, 0.0])[:3, :3], np.diag([1, -1, -1]))
+    half_turn_z = np.diag([-1.0, -1.0, 1.0, 1.0])
+    assert np.allclose(np.abs(quaternion_of(half_turn_z)), [0.0, 0.0, 1.0, 0.0])
+    # pitch +90 deg turns +x down to -z; roll +90 deg turns +y up to +z (REP-103)
+    pitch = pose_from_xyzrpy([0.0, 0.0, 0.0, 0.0, np.pi / 2, 0.0])
+    roll = pose_from_xyzrpy([0.0, 0.0, 0.0, np.pi / 2, 0.0, 0.0])
+    assert np.allclose(pitch[:3, :3] @ [1.0, 0.0, 0.0], [0.0, 0.0, -1.0])
+    assert np.allclose(roll[:3, :3] @ [0.0, 1.0, 0.0], [0.0, 0.0, 1.0])
+
+
+def test_quaternion_matrix_round_trip():
+    rng = np.random.default_rng(3)
+    for q in rng.normal(size=(200, 4)) * 3.0:  # not unit length: normalised on the way in
+        R = pose_matrix(np.zeros(3), q)[:3, :3]
+        assert np.allclose(R @ R.T, np.eye(3)) and np.isclose(np.linalg.det(R), 1.0)
+        back = quaternion_of(pose_matrix(np.zeros(3), q))
+        unit = q / np.linalg.norm(q)
+        assert np.allclose(back, unit) or np.allclose(back, -unit)

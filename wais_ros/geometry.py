@@ -1,16 +1,51 @@
 """Rigid-body geometry shared by the simulator, the graph and evaluation (REP-103 axes).
 
 Poses are 4x4 homogeneous matrices; quaternions are ``(x, y, z, w)`` as in ROS messages.
+Plain numpy (no scipy.spatial.transform): importing it costs a node ~35 MB of memory for these
+few lines of quaternion algebra.
 """
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+
+
+def rotation_matrix(quaternion: np.ndarray) -> np.ndarray:
+    """3x3 rotation of an ``(x, y, z, w)`` quaternion (normalised first)."""
+    q = np.asarray(quaternion, dtype=np.float64)
+    x, y, z, w = q / np.linalg.norm(q)
+    return np.array(
+        [
+            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+            [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+            [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
+        ]
+    )
+
+
+def quaternion_from_matrix(R: np.ndarray) -> np.ndarray:
+    """The ``(x, y, z, w)`` quaternion of a 3x3 rotation.
+
+    Shepperd's method: built on the largest of the diagonal and the trace, so it stays
+    accurate near 180 degrees (and gives the same sign as scipy's ``Rotation.from_matrix``).
+    """
+    R = np.asarray(R, dtype=np.float64)
+    trace = np.trace(R)
+    i = int(np.argmax([R[0, 0], R[1, 1], R[2, 2], trace]))
+    q = np.empty(4)
+    if i == 3:
+        q[:] = [R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1], 1.0 + trace]
+    else:
+        j, k = (i + 1) % 3, (i + 2) % 3
+        q[i] = 1.0 - trace + 2.0 * R[i, i]
+        q[j] = R[j, i] + R[i, j]
+        q[k] = R[k, i] + R[i, k]
+        q[3] = R[k, j] - R[j, k]
+    return q / np.linalg.norm(q)
 
 
 def pose_matrix(position: np.ndarray, quaternion: np.ndarray) -> np.ndarray:
     """4x4 pose from a position and an ``(x, y, z, w)`` quaternion."""
     T = np.eye(4)
-    T[:3, :3] = Rotation.from_quat(quaternion).as_matrix()
+    T[:3, :3] = rotation_matrix(quaternion)
     T[:3, 3] = position
     return T
 
@@ -20,15 +55,21 @@ def pose_from_xyzrpy(values: list[float] | np.ndarray) -> np.ndarray:
     values = np.asarray(values, dtype=np.float64)
     if values.shape != (6,) or not np.all(np.isfinite(values)):
         raise ValueError("a pose needs 6 finite values: x, y, z, roll, pitch, yaw")
+    (cr, cp, cy), (sr, sp, sy) = np.cos(values[3:]), np.sin(values[3:])
     T = np.eye(4)
-    T[:3, :3] = Rotation.from_euler("xyz", values[3:]).as_matrix()
+    # fixed axes x, then y, then z (REP-103 roll, pitch, yaw): R = Rz(yaw) Ry(pitch) Rx(roll)
+    T[:3, :3] = [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ]
     T[:3, 3] = values[:3]
     return T
 
 
 def quaternion_of(T: np.ndarray) -> np.ndarray:
     """The ``(x, y, z, w)`` quaternion of a 4x4 pose."""
-    return Rotation.from_matrix(T[:3, :3]).as_quat()
+    return quaternion_from_matrix(T[:3, :3])
 
 
 def yaw_of_quaternion(quaternion: np.ndarray) -> float:

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from scipy.spatial.transform import Rotation
 
 from wais_ros.errors import WaisError
+from wais_ros.geometry import quaternion_from_matrix
 from wais_ros.measurements import AccessPointEstimate, mac_from_str, mac_to_str
 
 FORMAT = "wais-ros ap map 1"
@@ -77,4 +77,4 @@ def uncertainty_ellipsoid(
     if np.linalg.det(vectors) < 0:
         vectors[:, 0] = -vectors[:, 0]
     diameters = 2.0 * n_sigma * np.sqrt(np.maximum(values, 0.0))
-    return diameters, Rotation.from_matrix(vectors).as_quat()
+    return diameters, quaternion_from_matrix(vectors)
