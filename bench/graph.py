@@ -52,6 +52,7 @@ def load(path: Path) -> Recording:
         elif aps is None:
             aps = aps_from_map(m.msg)
     config = load_config(GraphConfig, path / "params.yaml", "wifi_graph_node")
+    config = dataclasses.replace(config, batch_history=True)  # for the batch optimum
     return Recording(odom, truth, aps, config, (odom[-1].stamp_ns - odom[0].stamp_ns) / 1e9)
 
 

@@ -150,6 +150,7 @@ wifi_graph_node:
     # seconds of keyframes the smoother keeps (APs always stay); 0 = the whole graph
     fixed_lag: 180.0
     # YAML AP map loaded at start (if it exists) and written on shutdown; empty = none
+    batch_history: false
     ap_map_file: ""
     # loaded APs get a prior of their saved covariance times this
     ap_map_prior_scale: 4.0

@@ -8,7 +8,7 @@ online paths give the same answer. Recorded bearings are used when a recording h
 import json
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -201,6 +201,8 @@ def run_pipeline(
     """
     processing_config = load_config(ProcessingConfig, params, "processing_node")
     graph_config = load_config(GraphConfig, params, "wifi_graph_node")
+    # the batch optimum needs every factor; the real-time estimate is the same either way
+    graph_config = replace(graph_config, batch_history=batch)
     available = topics_of(bag)
     csi_topic, odom_topic = processing_config.csi_topic, graph_config.odom_topic
     if odom_topic not in available:

@@ -107,6 +107,11 @@ class GraphConfig:
     fixed_lag: float = param(
         180.0, "seconds of keyframes the smoother keeps (APs always stay); 0 = the whole graph"
     )
+    batch_history: bool = param(
+        False,
+        "with a fixed lag: keep every factor of the run for the batch optimum (wais run turns it "
+        "on); off, the graph forgets what has left its window and a live node's memory stays flat",
+    )
     ap_map_file: str = param(
         "", "YAML AP map loaded at start (if it exists) and written on shutdown; empty = none"
     )

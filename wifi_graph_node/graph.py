@@ -105,9 +105,12 @@ class _AccessPoint:
     #: from an AP map file (known before its first bearing)
     loaded: bool = False
 
+    #: bearings forgotten once their keyframes left the fixed lag (without batch_history)
+    forgotten_bearings: int = 0
+
     @property
     def n_bearings(self) -> int:
-        return self.loaded_bearings + len(self.bearings)
+        return self.loaded_bearings + self.forgotten_bearings + len(self.bearings)
 
 
 def _validate(config: GraphConfig) -> None:
@@ -198,7 +201,9 @@ class WifiGraph:
         self._map_T_odom = gtsam.Pose3()
         self._aps: dict[bytes, _AccessPoint] = {}
         self._next_ap_index = 0
-        # everything the graph holds, for rebuilding iSAM2 and for the batch optimum
+        # everything the graph holds, for rebuilding iSAM2 and for the batch optimum (a fixed
+        # lag needs neither: without batch_history it forgets what leaves its window)
+        self._keeps_all_factors = self._smoother.keeps_history or config.batch_history
         self._odometry_factors: list[gtsam.NonlinearFactor] = []
         self._initial = gtsam.Values()
         self._estimate_cache: gtsam.Values | None = None
@@ -316,8 +321,21 @@ class WifiGraph:
 
     # ------------------------------------------------------------------------------ batch
 
+    def held(self) -> dict[str, int]:
+        """How much history the graph holds (what grows with the run)."""
+        return {
+            "keyframes": len(self._keyframes),
+            "odometry_factors": len(self._odometry_factors),
+            "initial_values": self._initial.size(),
+            "bearings": sum(len(ap.bearings) for ap in self._aps.values()),
+        }
+
     def graph_and_initial(self) -> tuple[gtsam.NonlinearFactorGraph, gtsam.Values]:
-        """Every factor of the run and the initial value of every variable (batch optimum)."""
+        """Every factor of the run and the initial value of every variable (batch optimum).
+
+        ValueError when the graph forgot them (a fixed lag without ``batch_history``)."""
+        if not self._keeps_all_factors:
+            raise ValueError("the batch optimum needs batch_history (or fixed_lag 0)")
         return self._all_factors(), gtsam.Values(self._initial)
 
     def current_estimate(self) -> gtsam.Values:
@@ -419,7 +437,8 @@ class WifiGraph:
         self._keyframes.append(kf)
         self.counters.count("keyframes")
         self._cut_ns = o.stamp_ns - self._delay_ns
-        self._odometry_factors.extend(new_factors)
+        if self._keeps_all_factors:
+            self._odometry_factors.extend(new_factors)
         self._initial.insert(key, initial)
         new_aps = self._insert_loaded_aps(values) if last is None else []
         bearing_factors, started = self._take_ready_bearings(values, initial, kf)
@@ -549,8 +568,10 @@ class WifiGraph:
         if key not in self._lookups:
             if self._smoother.has(key):
                 self._lookups[key] = self._smoother.pose(key)
+            elif index in self._history_poses:
+                self._lookups[key] = self._history_poses[index]
             else:
-                self._lookups[key] = self._history_poses.get(index, self._initial.atPose3(key))
+                self._lookups[key] = self._initial.atPose3(key)
         return self._lookups[key]
 
     def _ap_estimate(self, key: int) -> np.ndarray:
@@ -697,7 +718,20 @@ class WifiGraph:
         ):
             index = frames[self._window_start].index
             self._history_poses[index] = self._pose_estimate(index)
+            if not self._keeps_all_factors:
+                self._initial.erase(pose_key(index))
             self._window_start += 1
+
+    def _forget_bearings_out_of_window(self, first_in_window: int) -> None:
+        """Without batch_history: an AP keeps the bearings on keyframes still in the window and
+        the recent ones its re-initialisation triangulates from, nothing older."""
+        recent = 4 * self.config.ap_reinit_window
+        for ap in self._aps.values():
+            old = len(ap.bearings) - recent
+            while old > 0 and ap.bearings[0].keyframe < first_in_window:
+                ap.bearings.pop(0)
+                ap.forgotten_bearings += 1
+                old -= 1
 
     def _hold_back(self, new_aps: list[_AccessPoint]) -> None:
         """Return the APs that just started to pending until more bearings constrain them."""
@@ -758,6 +792,8 @@ class WifiGraph:
         self._smoother.update(graph, values, stamp_s=stamp_ns / 1e9, aps=aps)
 
     def _after_update(self, index: int) -> None:
+        if not self._keeps_all_factors:
+            self._forget_bearings_out_of_window(self._keyframes.frames[self._window_start].index)
         if index % _SNAPSHOT_EVERY == 0 and self._smoother.keeps_history:
             self._snapshot = self._smoother.estimate()
         key = pose_key(index)

@@ -27,7 +27,7 @@ def office():
 
 @pytest.fixture(scope="module")
 def office_run(office):
-    g = _graph(office)
+    g = _graph(office, batch_history=True)
     return g, feed(g, office)
 
 
@@ -68,7 +68,7 @@ def test_batch_optimum_is_close_to_the_smoothed_graph(office, office_run):
 
 def test_batch_starts_from_where_a_fixed_lag_left_its_keyframes():
     world = make_world(seed=3, duration_s=120.0)
-    g = _graph(world, fixed_lag=20.0)
+    g = _graph(world, fixed_lag=20.0, batch_history=True)
     feed(g, world)
     factors, initial = g.graph_and_initial()
     start = g.current_estimate()
@@ -84,6 +84,24 @@ def test_batch_starts_from_where_a_fixed_lag_left_its_keyframes():
     assert batch.error <= factors.error(start)
     odometry = trajectory_errors(world.odom, world.truth)["ate_median_m"]
     assert trajectory_errors(batch.path, world.truth)["ate_median_m"] < odometry
+
+
+def test_a_live_graph_forgets_what_left_its_window_and_answers_the_same():
+    world = make_world(seed=3, duration_s=150.0)
+    graphs = {keep: _graph(world, fixed_lag=20.0, batch_history=keep) for keep in (True, False)}
+    outputs = {keep: feed(g, world) for keep, g in graphs.items()}
+    assert [o.position.tolist() for o in outputs[True]] == [
+        o.position.tolist() for o in outputs[False]
+    ]
+    held = {keep: g.held() for keep, g in graphs.items()}
+    assert held[False]["odometry_factors"] == 0 < held[True]["odometry_factors"]
+    # ~4 bearings a second: a 20 s window plus the last 100 per AP, not the whole run
+    assert held[False]["bearings"] < 0.6 * held[True]["bearings"], held
+    assert held[False]["initial_values"] < 0.5 * held[True]["initial_values"], held
+    fused = {keep: [a.n_bearings for a in g.access_points()] for keep, g in graphs.items()}
+    assert fused[True] == fused[False]
+    with pytest.raises(ValueError, match="batch_history"):
+        batch_optimum(graphs[False])
 
 
 def test_same_answer_whatever_the_bearing_latency():
