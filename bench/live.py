@@ -18,7 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench.recordings import WAIS, recording
+from bench.recordings import WAIS, calibrated_params, recording
 from wais_ros.resources import ResourceTrace, rss_mb
 
 DURATION_S = float(os.environ.get("WAIS_LIVE_BENCH_S", "300"))
@@ -45,7 +45,7 @@ def _fed_cpu(trace: ResourceTrace, start_s: float) -> dict[str, float]:
     return out
 
 
-def _live_run(bag: Path, composed: bool, workdir: Path) -> dict[str, float]:
+def _live_run(bag: Path, params: Path, composed: bool, workdir: Path) -> dict[str, float]:
     resources = workdir / f"resources-{'composed' if composed else 'processes'}.json"
     started = time.monotonic()
     launch = subprocess.Popen(
@@ -53,7 +53,7 @@ def _live_run(bag: Path, composed: bool, workdir: Path) -> dict[str, float]:
             WAIS,
             "launch",
             "--params",
-            str(bag / "params.yaml"),
+            str(params),
             "--resources",
             str(resources),
             *(["--composed"] if composed else []),
@@ -101,11 +101,11 @@ def main() -> int:
     if not env_ok:
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         os.environ["ROS_DOMAIN_ID"] = str(random.randint(1, 100))
-    bag = recording("office")
+    bag, params = recording("office"), calibrated_params("office")  # bearings as a user's
     bare = _bare_rclpy_rss()
     workdir = Path(tempfile.mkdtemp(prefix="wais-bench-live-"))
-    split = _live_run(bag, composed=False, workdir=workdir)
-    composed = _live_run(bag, composed=True, workdir=workdir)
+    split = _live_run(bag, params, composed=False, workdir=workdir)
+    composed = _live_run(bag, params, composed=True, workdir=workdir)
     rows = [
         ("CPU, three processes (cores, mean, fed)", split["total_cpu_fed_cores"], "<= 0.2"),
         ("  with start-up (cores, mean)", split["total_cpu_mean_cores"], ""),

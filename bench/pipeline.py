@@ -5,14 +5,14 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from bench.recordings import WAIS, recording
+from bench.recordings import WAIS, calibrated_params, recording
 from wais_ros.pipeline import read_summary
 
 TARGET_SPEEDUP = 30.0
 
 
 def main() -> int:
-    bag = recording("office")
+    bag, params = recording("office"), calibrated_params("office")
     out = Path(tempfile.mkdtemp(prefix="wais-bench-run-")) / "out"
     try:
         subprocess.run(
@@ -21,7 +21,7 @@ def main() -> int:
                 "run",
                 str(bag),
                 "--params",
-                str(bag / "params.yaml"),
+                str(params),
                 "--out",
                 str(out),
                 "--quiet",

@@ -1,4 +1,4 @@
-"""Simulated recordings the benchmarks share, generated once per machine, seed and simulator.
+"""Simulated recordings (and calibrated params) the benchmarks share, made once per machine.
 
 A cached recording is named after a digest of its scenario file (with what it extends) and of the
 simulator's source, so editing either makes a new one instead of reusing a stale recording.
@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from wais_ros.config import write_params_with
 from wais_ros.sim.scenario import recording_digest
 
 CACHE = Path(os.environ.get("WAIS_BENCH_CACHE", "/tmp/wais-bench"))
@@ -26,3 +27,31 @@ def recording(scenario: str, seed: int = 1) -> Path:
             check=True,
         )
     return path
+
+
+def calibrated_params(scenario: str = "office", seed: int = 1) -> Path:
+    """The params of :func:`recording` with the radio calibrated as a user would (and the demo
+    does): ``wais calibrate`` on the ``calibration`` scenario, same radio."""
+    bag, calibration = recording(scenario, seed), recording("calibration", seed)
+    compensation = calibration.with_name(calibration.name + "-compensation")
+    if not any(compensation.glob("*.npy")):
+        cal_params = calibration / "params.yaml"
+        subprocess.run(
+            [
+                WAIS,
+                "calibrate",
+                str(calibration),
+                "--params",
+                str(cal_params),
+                "--out",
+                str(compensation),
+            ],
+            check=True,
+            stdout=subprocess.DEVNULL,
+        )
+    return write_params_with(
+        bag / "params.yaml",
+        bag.with_name(bag.name + "-calibrated.yaml"),
+        "processing_node",
+        compensation_dir=str(compensation),
+    )

@@ -115,6 +115,15 @@ def read_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
     return merged
 
 
+def write_params_with(base: str | Path, out: str | Path, node_name: str, **values: Any) -> Path:
+    """A copy of the params file ``base`` at ``out`` with ``values`` set for one node."""
+    document = yaml.safe_load(Path(base).read_text()) or {}
+    section = document.setdefault(node_name, {}).setdefault("ros__parameters", {})
+    section.update(values)
+    Path(out).write_text(yaml.safe_dump(document, sort_keys=False))
+    return Path(out)
+
+
 def load_config(cls: type[T], params_file: str | Path | None, node_name: str) -> T:
     """A node's config from a params file (defaults where the file is silent or absent)."""
     if params_file is None:

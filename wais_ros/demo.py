@@ -12,11 +12,10 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from processing_node.config import ProcessingConfig
 from wais_ros.cli.main import main as wais
-from wais_ros.config import load_config
+from wais_ros.config import load_config, write_params_with
 from wais_ros.errors import WaisError
 from wais_ros.evaluation.bearings import bearing_errors_deg
 from wais_ros.evaluation.plots import (
@@ -49,14 +48,6 @@ def _call(argv: list[str]) -> None:
         raise WaisError(f"`wais {' '.join(map(str, argv))}` failed (exit {status})")
 
 
-def _params_with_compensation(base: Path, compensation: Path, out: Path) -> Path:
-    document = yaml.safe_load(base.read_text())
-    section = document.setdefault("processing_node", {}).setdefault("ros__parameters", {})
-    section["compensation_dir"] = str(compensation)
-    out.write_text(yaml.safe_dump(document, sort_keys=False))
-    return out
-
-
 def _fmt(value: float | None, digits: int = 2) -> str:
     return "n/a" if value is None else f"{value:.{digits}f}"
 
@@ -82,8 +73,11 @@ def demo(
     _call(
         ["calibrate", calibration, "--params", calibration / "params.yaml", "--out", compensation]
     )
-    params = _params_with_compensation(
-        office / "params.yaml", compensation, out_dir / "params.yaml"
+    params = write_params_with(
+        office / "params.yaml",
+        out_dir / "params.yaml",
+        "processing_node",
+        compensation_dir=str(compensation),
     )
 
     _step("3/5 wais run: bearings + Wi-Fi graph over the whole recording")
