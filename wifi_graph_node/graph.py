@@ -659,8 +659,8 @@ class WifiGraph:
             return
         local = world_radio.transformTo(self._ap_estimate(ap.key))
         predicted = np.arctan2(local[2], np.hypot(local[0], local[1]))
-        floor = _ELEVATION_FLOOR
-        b.elevation_sigma *= np.tan(max(b.elevation, floor)) / np.tan(max(predicted, floor))
+        measured_tan = np.tan(max(b.elevation, _ELEVATION_FLOOR))
+        b.elevation_sigma *= measured_tan / np.tan(max(predicted, _ELEVATION_FLOOR))
 
     def _insert_loaded_aps(self, values: gtsam.Values) -> list[_AccessPoint]:
         started = []
