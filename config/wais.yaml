@@ -105,9 +105,11 @@ wifi_graph_node:
     bearing_gate: 0.35
     # seconds either side of a bearing whose bearings of the same AP judge it
     outlier_window: 1.0
-    # Huber threshold of the bearing factors, in sigmas
+    # weigh the elevation a bearing carries (BearingQuality.elevation): with ap_height it observes the map's scale; false = azimuths only, as the paper
     use_elevation: true
+    # radians; lower elevations are not used (a planar array saturates at the horizon: there the measured elevation is biased low)
     elevation_min: 0.1
+    # Huber threshold of the bearing factors, in sigmas
     huber_k: 1.345
     # use the growth of the message covariance between keyframes when positive definite
     use_odom_covariance: true
@@ -121,7 +123,7 @@ wifi_graph_node:
     tilt_sigma: 0.02
     # x, y, z, roll, pitch, yaw std of the first keyframe in map (m, rad)
     initial_pose_sigma: [0.01, 0.01, 0.01, 0.01, 0.01, 0.01]
-    # metres the APs hang above the radio (azimuth bearings cannot observe it)
+    # metres the APs hang above the radio: the height prior (azimuths cannot observe it; elevations measure it against the map's scale)
     ap_height: 2.0
     # metres; std of the AP height prior
     ap_height_sigma: 0.3
@@ -149,8 +151,9 @@ wifi_graph_node:
     relinearize_skip: 1
     # seconds of keyframes the smoother keeps (APs always stay); 0 = the whole graph
     fixed_lag: 180.0
-    # YAML AP map loaded at start (if it exists) and written on shutdown; empty = none
+    # with a fixed lag: keep every factor of the run for the batch optimum (wais run turns it on); off, the graph forgets what has left its window and a live node's memory stays flat
     batch_history: false
+    # YAML AP map loaded at start (if it exists) and written on shutdown; empty = none
     ap_map_file: ""
     # loaded APs get a prior of their saved covariance times this
     ap_map_prior_scale: 4.0

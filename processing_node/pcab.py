@@ -11,9 +11,9 @@ The paper ignores elevation; we measure it too. A plane wave arriving ``phi`` ab
 a planar array gives Eq. 5's phases scaled by ``cos(phi)``, so at the found azimuth the best
 ``u = cos(phi)`` in [0, 1] is the elevation (a planar array cannot tell above from below). Its
 error follows from the azimuth's: the same phase noise moves ``u`` by ``sigma_aoa * u``, so
-``sigma_phi = sigma_aoa / tan(phi)``: useless near the horizon, good for an AP overhead. It is
-what makes the map's scale observable (azimuths alone are scale-free). The azimuth is still
-searched on the horizon, which costs 0.1 deg at 45 deg elevation and 1 deg at 60.
+``sigma_phi = sigma_aoa / tan(phi)``: useless near the horizon, good for an AP overhead. Against
+a known AP height it observes range, hence the map's scale (azimuths alone are scale-free). The
+azimuth is still searched on the horizon, which costs 0.1 deg at 45 deg elevation, 1 deg at 60.
 """
 
 import numpy as np

@@ -80,7 +80,9 @@ class GraphConfig:
         float,
     )
     ap_height: float = param(
-        2.0, "metres the APs hang above the radio (azimuth bearings cannot observe it)"
+        2.0,
+        "metres the APs hang above the radio: the height prior (azimuths cannot observe it; "
+        "elevations measure it against the map's scale)",
     )
     ap_height_sigma: float = param(0.3, "metres; std of the AP height prior")
     ap_min_bearings: int = param(8, "bearings an unknown AP needs before triangulation")
