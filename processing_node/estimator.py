@@ -22,14 +22,12 @@ from processing_node.window import ApWindow, Packet
 from wais_ros.array_geometry import antenna_positions
 from wais_ros.counters import Counters
 from wais_ros.errors import ConfigError
-from wais_ros.measurements import BearingMeasurement, CsiFrame
+from wais_ros.measurements import BearingMeasurement, CsiFrame, elevation_tangent
 from wais_ros.time import s_to_ns
 
 ALGORITHMS = {cls.name: cls for cls in (Pcab, Fft2d, Music, SpotFi)}
 #: frames prepared together at most (large batches fall out of the CPU caches)
 CHUNK = 64
-#: elevations below this count as this one for their std (radians)
-ELEVATION_FLOOR = np.radians(1.0)
 #: multipath moves the azimuth more than the elevation: on simulated `office` (seed 2, windows
 #: of confidence >= 0.8) elevation errors are 0.3x what the azimuth's std predicts, so scaled
 #: they are as conservative as the azimuth's (median |error| / sigma ~0.3 for both)
@@ -58,11 +56,10 @@ def _check_numbers(config: ProcessingConfig) -> None:
 
 def elevation_sigma(aoa_sigma: float, elevation: float) -> float:
     """Std of an elevation from its azimuth's, ``sigma_aoa / tan(elevation)`` (see
-    processing_node.pcab) times :data:`ELEVATION_SIGMA_RATIO`, the elevation floored at 1 deg;
-    NaN without an elevation."""
+    processing_node.pcab) times :data:`ELEVATION_SIGMA_RATIO`; NaN without an elevation."""
     if not np.isfinite(elevation):
         return float("nan")
-    return float(ELEVATION_SIGMA_RATIO * aoa_sigma / np.tan(max(elevation, ELEVATION_FLOOR)))
+    return ELEVATION_SIGMA_RATIO * aoa_sigma / elevation_tangent(elevation)
 
 
 class BearingEstimator:

@@ -22,7 +22,7 @@ from processing_node.algorithm import Arrival, BearingAlgorithm
 from processing_node.band import Band
 from processing_node.csi_math import packet_covariances
 from processing_node.search import BearingSearch
-from wais_ros.array_geometry import is_linear, steering_phase, steering_vector
+from wais_ros.array_geometry import is_linear, steering_vector
 
 #: grid of u = cos(elevation) searched at the found azimuth (then refined by a parabola)
 ELEVATION_COSINES = np.linspace(0.0, 1.0, 21)
@@ -88,7 +88,7 @@ def best_elevations(
     """The elevation (radians, [0, pi/2]) whose steering at azimuth ``aoa`` matches each row of
     ``vectors`` best: Eq. 4 over ``u = cos(elevation)`` (see the module docstring)."""
     u = ELEVATION_COSINES
-    steering = np.exp(1j * steering_phase(positions, aoa[:, None], freq_hz * u))  # (E, n_u, n_rx)
+    steering = steering_vector(positions, aoa[:, None], freq_hz * u)  # (E, n_u, n_rx)
     scores = _power(np.einsum("eur,er->eu", steering.conj(), vectors))
     best = np.clip(np.argmax(scores, axis=1), 1, u.size - 2)[:, None]
     left, mid, right = (np.take_along_axis(scores, best + k, axis=1)[:, 0] for k in (-1, 0, 1))

@@ -69,6 +69,18 @@ class BearingMeasurement:
     elevation_sigma: float = float("nan")
 
 
+#: elevations below this count as this one in :func:`elevation_tangent` (radians; at the horizon
+#: an elevation says nothing)
+ELEVATION_FLOOR = np.radians(1.0)
+
+
+def elevation_tangent(elevation: float) -> float:
+    """``tan(elevation)``, floored: an elevation's std is inversely proportional to it (a planar
+    array's phases move as ``cos(elevation)``: processing_node.pcab). So is
+    ``BearingQuality.elevation_sigma``, which a consumer may re-evaluate at another elevation."""
+    return float(np.tan(max(elevation, ELEVATION_FLOOR)))
+
+
 @dataclass
 class BearingQuality:
     """What a ``BearingQuality`` message adds to its bearing (the fields of the same names)."""

@@ -22,6 +22,7 @@ from wais_ros.measurements import (
     BearingMeasurement,
     OdometrySample,
     TransformSample,
+    elevation_tangent,
 )
 from wifi_graph_node import factors
 from wifi_graph_node.ap_map import load_ap_map, save_ap_map
@@ -48,8 +49,6 @@ from wifi_graph_node.smoother import (
 _MAX_INIT_STD = 1.5
 #: horizontal std of the prior that keeps a triangulated AP determined (effectively none)
 _FREE_HORIZONTAL_SIGMA = 1e3
-#: elevations below this weigh as this one (radians; at the horizon an elevation says nothing)
-_ELEVATION_FLOOR = np.radians(1.0)
 #: a re-triangulation closer than this (m) to the current AP is no reason to restart it
 _MIN_REINIT_MOVE = 2.0
 #: an AP is re-initialised at most this many times
@@ -652,15 +651,14 @@ class WifiGraph:
         self, ap: _AccessPoint, b: _Bearing, world_radio: gtsam.Pose3
     ) -> None:
         """Give an elevation the std of the elevation the estimate predicts, not of the measured
-        one. ``BearingQuality.elevation_sigma`` scales as ``1 / tan(elevation)``: weighed at the
+        one (``BearingQuality.elevation_sigma`` goes as ``1 / elevation_tangent``): weighed at the
         measured value, elevations that noise pushed up would count more than those it pushed
         down, and shrink the map."""
         if not np.isfinite(b.elevation):
             return
         local = world_radio.transformTo(self._ap_estimate(ap.key))
-        predicted = np.arctan2(local[2], np.hypot(local[0], local[1]))
-        measured_tan = np.tan(max(b.elevation, _ELEVATION_FLOOR))
-        b.elevation_sigma *= measured_tan / np.tan(max(predicted, _ELEVATION_FLOOR))
+        predicted = float(np.arctan2(local[2], np.hypot(local[0], local[1])))
+        b.elevation_sigma *= elevation_tangent(b.elevation) / elevation_tangent(predicted)
 
     def _insert_loaded_aps(self, values: gtsam.Values) -> list[_AccessPoint]:
         started = []

@@ -14,5 +14,6 @@ bool calibrated
 # array cannot measure it (a linear array, or an algorithm without elevation). A planar array
 # cannot tell above from below: the AP is taken to be above the radio.
 float64 elevation
-# Suggested standard deviation of elevation, radians (NaN with it).
+# Suggested standard deviation of elevation, radians (NaN with it); it grows towards the horizon
+# as 1 / tan(elevation), so a consumer may re-evaluate it at a predicted elevation.
 float64 elevation_sigma
