@@ -23,13 +23,19 @@ NODES = {
 }
 
 
-def _call(node, srv_type, name, request, timeout=20.0):
+def _call(node, srv_type, name, request, timeout=20.0, attempts=4):
+    """Call a (read-only) service; the request is sent again if no answer comes within
+    ``timeout / attempts``: a server just started can drop the response to a client it has
+    not discovered yet, although ``wait_for_service`` already returned (ros2/rclpy#1181)."""
     client = node.create_client(srv_type, name)
     assert client.wait_for_service(timeout_sec=timeout), f"{name} not available"
-    future = client.call_async(request)
-    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-    assert future.done(), f"{name} did not answer"
-    return future.result()
+    for _ in range(attempts):
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout / attempts)
+        if future.done():
+            return future.result()
+        client.remove_pending_request(future)
+    raise AssertionError(f"{name} did not answer {attempts} requests in {timeout:.0f} s")
 
 
 @pytest.fixture(scope="module")
