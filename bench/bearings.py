@@ -22,12 +22,12 @@ import numpy as np
 
 from processing_node.config import ProcessingConfig
 from processing_node.estimator import BearingEstimator
-from wais_ros.bags.io import read_messages
-from wais_ros.cli.calibrate import calibrate_recording
-from wais_ros.config import load_config, read_params_file
-from wais_ros.evaluation.bearings import PoseTrack, bearing_figures
-from wais_ros.messages import aps_from_map, frame_from_wifi, odometry_from_msg
-from wais_ros.sim import simulate
+from wais_ros.core.bags.io import read_messages
+from wais_ros.core.config import load_config, read_params_file
+from wais_ros.core.messages import aps_from_map, frame_from_wifi, odometry_from_msg
+from wais_ros.tools.cli.calibrate import calibrate_recording
+from wais_ros.tools.evaluation.bearings import PoseTrack, bearing_figures
+from wais_ros.tools.sim import simulate
 
 SEED = 1
 SUBSET_S = 120.0

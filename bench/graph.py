@@ -18,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from wais_ros.bags.io import read_messages
-from wais_ros.config import load_config
-from wais_ros.evaluation.trajectory import ap_errors, trajectory_errors
-from wais_ros.geometry import azimuth_in_frame, pose_from_xyzrpy, pose_matrix
-from wais_ros.measurements import BearingMeasurement
-from wais_ros.messages import aps_from_map, odometry_from_msg
+from wais_ros.core.bags.io import read_messages
+from wais_ros.core.config import load_config
+from wais_ros.core.geometry import azimuth_in_frame, pose_from_xyzrpy, pose_matrix
+from wais_ros.core.measurements import BearingMeasurement
+from wais_ros.core.messages import aps_from_map, odometry_from_msg
+from wais_ros.tools.evaluation.trajectory import ap_errors, trajectory_errors
 from wifi_graph_node.ap_map import save_ap_map
 from wifi_graph_node.batch import batch_optimum
 from wifi_graph_node.config import GraphConfig
@@ -213,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--outliers", type=float, default=0.2)
     parser.add_argument("--sigma-deg", type=float, default=5.0)
     args = parser.parse_args(argv)
-    from wais_ros.sim import simulate
+    from wais_ros.tools.sim import simulate
 
     with tempfile.TemporaryDirectory() as tmpdir:
         root = args.keep or Path(tmpdir)

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from bench.recordings import WAIS, calibrated_params, recording
-from wais_ros.resources import ResourceTrace, rss_mb
+from wais_ros.tools.resources import ResourceTrace, rss_mb
 
 DURATION_S = float(os.environ.get("WAIS_LIVE_BENCH_S", "300"))
 BARE_RCLPY = "import rclpy, time; rclpy.init(); n = rclpy.create_node('bare'); time.sleep(30)"

@@ -6,7 +6,7 @@ import tempfile
 from pathlib import Path
 
 from bench.recordings import WAIS, calibrated_params, recording
-from wais_ros.pipeline import read_summary
+from wais_ros.tools.pipeline import read_summary
 
 TARGET_SPEEDUP = 30.0
 

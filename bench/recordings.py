@@ -9,8 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from wais_ros.config import write_params_with
-from wais_ros.sim.scenario import recording_digest
+from wais_ros.core.config import write_params_with
+from wais_ros.tools.sim.scenario import recording_digest
 
 CACHE = Path(os.environ.get("WAIS_BENCH_CACHE", "/tmp/wais-bench"))
 WAIS = str(Path(sys.executable).parent / "wais")

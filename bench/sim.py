@@ -11,8 +11,8 @@ from pathlib import Path
 
 from mcap.reader import make_reader
 
-from wais_ros.bags.io import read_messages
-from wais_ros.sim import simulate
+from wais_ros.core.bags.io import read_messages
+from wais_ros.tools.sim import simulate
 
 TARGET_GENERATION_S = 60.0
 TARGET_OFFICE_MB = 500.0

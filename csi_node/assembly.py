@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from csi_node.nexmon import PacketBatch
-from wais_ros.counters import Counters
-from wais_ros.measurements import CsiFrame
+from wais_ros.core.counters import Counters
+from wais_ros.core.measurements import CsiFrame
 
 N_RX = 4
 N_TX = 4

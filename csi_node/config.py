@@ -2,7 +2,7 @@
 
 from dataclasses import dataclass
 
-from wais_ros.config import param
+from wais_ros.core.config import param
 
 
 @dataclass

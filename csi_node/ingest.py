@@ -10,10 +10,10 @@ import threading
 from csi_node.assembly import FrameAssembler, FrameFilter
 from csi_node.config import CsiConfig
 from csi_node.nexmon import CHIPS, NexmonDecoder
-from wais_ros.counters import Counters
-from wais_ros.errors import ConfigError
-from wais_ros.measurements import CsiFrame, mac_from_str
-from wais_ros.time import s_to_ns
+from wais_ros.core.counters import Counters
+from wais_ros.core.errors import ConfigError
+from wais_ros.core.measurements import CsiFrame, mac_from_str
+from wais_ros.core.time import s_to_ns
 
 SOURCES = ("udp", "pcap", "bag")
 

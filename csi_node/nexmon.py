@@ -34,7 +34,7 @@ from functools import cache
 
 import numpy as np
 
-from wais_ros.counters import Counters
+from wais_ros.core.counters import Counters
 
 HEADER_BYTES = 18
 PLAIN_MAGIC = 0x11111111

@@ -1,7 +1,7 @@
 """csi_node: publishes time-stamped ``rf_msgs/Wifi`` frames on ``/csi``.
 
-QoS of ``/csi``: RELIABLE + KEEP_ALL (``wais_ros.ros.qos.STREAM``), so a subscriber that keeps up
-loses no frame even in a burst or a fast replay; KEEP_LAST(depth) was seen to lose messages
+QoS of ``/csi``: RELIABLE + KEEP_ALL (``wais_ros.core.ros.qos.STREAM``), so a subscriber that keeps
+up loses no frame even in a burst or a fast replay; KEEP_LAST(depth) was seen to lose messages
 under unthrottled replay (FACTS.md s.1). The source runs in its own thread; the counters go to
 ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``) and the log once a second.
 """
@@ -17,12 +17,12 @@ from csi_node.config import CsiConfig
 from csi_node.health import Level, diagnose
 from csi_node.ingest import CsiIngest
 from csi_node.sources import open_source
-from wais_ros.measurements import CsiFrame
-from wais_ros.messages import wifi_from_frame
-from wais_ros.ros.kit import RclpyKit
-from wais_ros.ros.parameters import declare_config
-from wais_ros.ros.qos import PUBLISHER_EVENTS, STREAM
-from wais_ros.ros.run import run_node
+from wais_ros.core.measurements import CsiFrame
+from wais_ros.core.messages import wifi_from_frame
+from wais_ros.core.ros.kit import RclpyKit
+from wais_ros.core.ros.parameters import declare_config
+from wais_ros.core.ros.qos import PUBLISHER_EVENTS, STREAM
+from wais_ros.core.ros.run import run_node
 
 REPORT_PERIOD_S = 1.0
 LOG_PERIOD_S = 10.0

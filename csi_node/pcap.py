@@ -13,8 +13,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from wais_ros.counters import Counters
-from wais_ros.errors import WaisError
+from wais_ros.core.counters import Counters
+from wais_ros.core.errors import WaisError
 
 LINKTYPE_ETHERNET = 1
 LINKTYPE_RAW = 101

@@ -18,10 +18,10 @@ from typing import Any
 from csi_node.config import CsiConfig
 from csi_node.ingest import CsiIngest
 from csi_node.pcap import PcapReader
-from wais_ros.errors import WaisError
-from wais_ros.measurements import CsiFrame
-from wais_ros.messages import frame_from_wifi
-from wais_ros.time import NS_PER_S, s_to_ns
+from wais_ros.core.errors import WaisError
+from wais_ros.core.measurements import CsiFrame
+from wais_ros.core.messages import frame_from_wifi
+from wais_ros.core.time import NS_PER_S, s_to_ns
 
 Emit = Callable[[list[CsiFrame]], None]
 Clock = Callable[[], int]
@@ -209,7 +209,7 @@ class PcapSource:
 
 def wifi_topics(path: str | Path) -> list[str]:
     """The ``rf_msgs/Wifi`` topics to replay: ``/csi`` if present, else every Wifi topic."""
-    from wais_ros.bags.io import topics_of  # rosbags (~13 MB) only for the bag source
+    from wais_ros.core.bags.io import topics_of  # rosbags (~13 MB) only for the bag source
 
     topics = topics_of(path)
     if topics.get("/csi") == WIFI:
@@ -233,7 +233,7 @@ class BagSource:
         self.topics = wifi_topics(config.path)
 
     def _frames(self) -> Iterator[tuple[int, CsiFrame]]:
-        from wais_ros.bags.io import read_messages
+        from wais_ros.core.bags.io import read_messages
 
         for message in read_messages(self.config.path, self.topics):
             try:

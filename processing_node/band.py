@@ -5,8 +5,8 @@ from functools import cache
 
 import numpy as np
 
-from wais_ros.array_geometry import steering_vector
-from wais_ros.subcarriers import (
+from wais_ros.core.array_geometry import steering_vector
+from wais_ros.core.subcarriers import (
     centre_frequency_hz,
     n_raw_bins,
     subcarrier_frequencies_hz,

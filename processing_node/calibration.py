@@ -31,10 +31,10 @@ from processing_node.config import ProcessingConfig
 from processing_node.csi_math import remove_common_delay
 from processing_node.preprocessing import FramePreparer
 from processing_node.quirks import check_chip_quirks
-from wais_ros.array_geometry import antenna_positions, steering_vector
-from wais_ros.counters import Counters
-from wais_ros.errors import ConfigError, WaisError
-from wais_ros.measurements import CsiFrame
+from wais_ros.core.array_geometry import antenna_positions, steering_vector
+from wais_ros.core.counters import Counters
+from wais_ros.core.errors import ConfigError, WaisError
+from wais_ros.core.measurements import CsiFrame
 
 #: packets kept per radio and channel for the SVD (beyond it every other one is kept)
 MAX_SNAPSHOTS = 6000

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from processing_node.band import n_used_to_bandwidth
-from wais_ros.errors import ConfigError
+from wais_ros.core.errors import ConfigError
 
 #: how far from unit magnitude a phasor may be before the file is refused
 _UNIT_TOLERANCE = 1e-3

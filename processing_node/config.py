@@ -2,7 +2,7 @@
 
 from dataclasses import dataclass
 
-from wais_ros.config import param
+from wais_ros.core.config import param
 
 # WiROS/WAIS square array of side 19 mm, below half a wavelength (FACTS.md section 3).
 SQUARE_ARRAY_19MM = [0.0, 0.0, 0.0, 0.019, -0.019, 0.0, -0.019, 0.019]

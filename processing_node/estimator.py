@@ -19,11 +19,11 @@ from processing_node.quirks import check_chip_quirks
 from processing_node.search import search_for_array
 from processing_node.spotfi import SpotFi
 from processing_node.window import ApWindow, Packet
-from wais_ros.array_geometry import antenna_positions
-from wais_ros.counters import Counters
-from wais_ros.errors import ConfigError
-from wais_ros.measurements import BearingMeasurement, CsiFrame, elevation_tangent
-from wais_ros.time import s_to_ns
+from wais_ros.core.array_geometry import antenna_positions
+from wais_ros.core.counters import Counters
+from wais_ros.core.errors import ConfigError
+from wais_ros.core.measurements import BearingMeasurement, CsiFrame, elevation_tangent
+from wais_ros.core.time import s_to_ns
 
 ALGORITHMS = {cls.name: cls for cls in (Pcab, Fft2d, Music, SpotFi)}
 #: frames prepared together at most (large batches fall out of the CPU caches)

@@ -1,6 +1,6 @@
 """processing_node: turns ``/csi`` into ``/bearing`` and ``/bearing/quality``.
 
-QoS RELIABLE + KEEP_ALL on both sides (``wais_ros.ros.qos.STREAM``): a node that keeps up loses
+QoS RELIABLE + KEEP_ALL on both sides (``wais_ros.core.ros.qos.STREAM``): a node that keeps up loses
 no frame. All logic is in :class:`processing_node.estimator.BearingEstimator`, the object
 ``wais run`` calls too; this node only converts messages and logs the counters once a second.
 """
@@ -10,11 +10,11 @@ from rf_msgs.msg import Bearing, BearingQuality, Wifi
 
 from processing_node.config import ProcessingConfig
 from processing_node.estimator import BearingEstimator
-from wais_ros.messages import bearing_msg, bearing_quality_msg, frame_from_wifi
-from wais_ros.ros.kit import RclpyKit
-from wais_ros.ros.parameters import declare_config
-from wais_ros.ros.qos import PUBLISHER_EVENTS, STREAM
-from wais_ros.ros.run import run_node
+from wais_ros.core.messages import bearing_msg, bearing_quality_msg, frame_from_wifi
+from wais_ros.core.ros.kit import RclpyKit
+from wais_ros.core.ros.parameters import declare_config
+from wais_ros.core.ros.qos import PUBLISHER_EVENTS, STREAM
+from wais_ros.core.ros.run import run_node
 
 REPORT_PERIOD_S = 1.0
 

@@ -22,7 +22,7 @@ from processing_node.algorithm import Arrival, BearingAlgorithm
 from processing_node.band import Band
 from processing_node.csi_math import packet_covariances
 from processing_node.search import BearingSearch
-from wais_ros.array_geometry import is_linear, steering_vector
+from wais_ros.core.array_geometry import is_linear, steering_vector
 
 #: grid of u = cos(elevation) searched at the found azimuth (then refined by a parabola)
 ELEVATION_COSINES = np.linspace(0.0, 1.0, 21)

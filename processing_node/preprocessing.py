@@ -17,8 +17,8 @@ import numpy as np
 from processing_node.band import Band, band_of
 from processing_node.compensation import compensation_path
 from processing_node.quirks import quirk_bins, quirk_factors
-from wais_ros.measurements import CsiFrame
-from wais_ros.subcarriers import supported_bandwidths
+from wais_ros.core.measurements import CsiFrame
+from wais_ros.core.subcarriers import supported_bandwidths
 
 
 @dataclass

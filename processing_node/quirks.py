@@ -11,7 +11,7 @@ ones (2D-FFT, SpotFi) do.
 import numpy as np
 
 from processing_node.band import Band
-from wais_ros.errors import ConfigError
+from wais_ros.core.errors import ConfigError
 
 #: chip -> {bandwidth MHz: (number of lowest raw bins, factor applied to them)}
 _QUIRKS: dict[str, dict[int, tuple[int, complex]]] = {

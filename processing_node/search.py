@@ -9,9 +9,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from wais_ros.array_geometry import is_linear
-from wais_ros.errors import ConfigError
-from wais_ros.geometry import wrap_angle
+from wais_ros.core.array_geometry import is_linear
+from wais_ros.core.errors import ConfigError
+from wais_ros.core.geometry import wrap_angle
 
 #: scores of bearings: an array of grid indices in, an array of scores out
 Score = Callable[[np.ndarray], np.ndarray]

@@ -18,8 +18,8 @@ from processing_node.algorithm import Arrival, BearingAlgorithm
 from processing_node.band import Band
 from processing_node.csi_math import packet_covariance, principal_vector, remove_common_delay
 from processing_node.search import BearingSearch
-from wais_ros.array_geometry import steering_vector
-from wais_ros.subcarriers import SUBCARRIER_SPACING_HZ
+from wais_ros.core.array_geometry import steering_vector
+from wais_ros.core.subcarriers import SUBCARRIER_SPACING_HZ
 
 #: subcarriers per smoothing group
 N_SMOOTH = 16

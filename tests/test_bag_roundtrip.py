@@ -8,7 +8,7 @@ from rosbags.rosbag1 import Writer as Ros1Writer
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
 from tests.samples import rf_msgs_samples
-from wais_ros.bags.types import ROS1_BEARING, msg_files, ros1_typestore, ros2_typestore
+from wais_ros.core.bags.types import ROS1_BEARING, msg_files, ros1_typestore, ros2_typestore
 
 # ROS 1 MD5 sums of the WAIS dataset's messages (FACTS.md section 3).
 WAIS_MD5 = {

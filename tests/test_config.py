@@ -7,8 +7,8 @@ import yaml
 
 from csi_node.config import CsiConfig
 from processing_node.config import ProcessingConfig
-from wais_ros.config import config_from_mapping, load_config, parameter_specs, read_params_file
-from wais_ros.errors import ConfigError
+from wais_ros.core.config import config_from_mapping, load_config, parameter_specs, read_params_file
+from wais_ros.core.errors import ConfigError
 from wifi_graph_node.config import GraphConfig
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from wais_ros.geometry import (
+from wais_ros.core.geometry import (
     azimuth_in_frame,
     invert,
     pose_from_xyzrpy,

@@ -1,49 +1,105 @@
-"""The house rules that keep the rooms apart (DESIGN.md)."""
+"""The house rules that keep the floors and rooms apart (docs/ARCHITECTURE.md).
+
+Floors, bottom to top: the ground floor ``wais_ros.core`` (what every node shares), the node
+packages (each an algorithm package plus one ``node.py``), and the tools (``wais_ros.tools``,
+``bench``) above both. Imports point down only; a module name in a string (``importlib``,
+``python -m``) counts as an import.
+"""
 
 import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-ALGORITHM_PACKAGES = ["csi_node", "processing_node", "wifi_graph_node", "wais_ros"]
+NODES = {"csi_node", "processing_node", "wifi_graph_node", "uwb_node"}
+GROUND = "wais_ros.core"
+TOOLS = ("wais_ros.tools", "bench")
+ROS = {"rclpy", "rf_msgs", "tf2_msgs", "launch", "launch_ros"}
 
 
-def _imports(path: Path) -> set[str]:
+def _modules(path: Path) -> set[str]:
+    """Every module ``path`` imports, in statements or as a dotted name in a string."""
     tree = ast.parse(path.read_text())
-    names = set()
+    names: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            names.update(alias.name.split(".")[0] for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            names.add(node.module.split(".")[0])
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+            names.update(f"{node.module}.{alias.name}" for alias in node.names)
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+            word = node.value.strip()
+            if word.replace(".", "").replace("_", "").isalnum() and "." in word:
+                names.add(word)
     return names
 
 
-def _is_ros_adapter(path: Path) -> bool:
-    """Node modules and the wais_ros.ros package are the only places rclpy may be used."""
-    rel = path.relative_to(ROOT)
-    return (
-        rel.name == "node.py"
-        or rel.parts[:2] == ("wais_ros", "ros")
-        or rel.parts[:2]
-        == (
-            "wais_ros",
-            "live",
-        )
-    )
+def _floor_of(module: str) -> str | None:
+    top = module.split(".")[0]
+    if top in NODES:
+        return "node:" + top
+    if module == GROUND or module.startswith(GROUND + "."):
+        return "ground"
+    if any(module == t or module.startswith(t + ".") for t in TOOLS):
+        return "tools"
+    return None
 
 
-def test_algorithms_do_not_import_rclpy():
+def _python_files(folder: str) -> list[Path]:
+    return sorted((ROOT / folder).rglob("*.py")) if (ROOT / folder).exists() else []
+
+
+def test_the_ground_floor_imports_no_node_and_no_tool():
     offenders = [
-        str(p.relative_to(ROOT))
-        for package in ALGORITHM_PACKAGES
-        for p in (ROOT / package).rglob("*.py")
-        if not _is_ros_adapter(p) and _imports(p) & {"rclpy", "rf_msgs", "tf2_msgs"}
+        f"{path.relative_to(ROOT)}: {module}"
+        for path in [*_python_files("wais_ros/core"), ROOT / "wais_ros" / "__init__.py"]
+        for module in _modules(path)
+        if (_floor_of(module) or "ground") != "ground"
     ]
     assert offenders == []
 
 
-def test_nodes_do_not_import_each_other():
-    nodes = {"csi_node", "processing_node", "wifi_graph_node"}
-    for node in nodes:
-        for path in (ROOT / node).rglob("*.py"):
-            assert not (_imports(path) & (nodes - {node})), path
+def test_nodes_import_only_the_ground_floor_and_themselves():
+    offenders = [
+        f"{path.relative_to(ROOT)}: {module}"
+        for node in sorted(NODES)
+        for path in _python_files(node)
+        for module in _modules(path)
+        if _floor_of(module) not in (None, "ground", "node:" + node)
+    ]
+    assert offenders == []
+
+
+def test_algorithms_do_not_import_rclpy():
+    """Only a node's ``node.py`` and ``wais_ros.core.ros`` may touch rclpy or message packages."""
+    algorithm_files = [
+        path
+        for folder in [*sorted(NODES), "wais_ros/core"]
+        for path in _python_files(folder)
+        if path.name != "node.py"
+        and path.relative_to(ROOT).parts[:3] != ("wais_ros", "core", "ros")
+    ]
+    offenders = [
+        str(path.relative_to(ROOT))
+        for path in algorithm_files
+        if {m.split(".")[0] for m in _modules(path)} & ROS
+    ]
+    assert offenders == []
+
+
+def test_the_check_sees_a_string_import(tmp_path):
+    """The checker itself: a node named in an importlib string is caught."""
+    probe = tmp_path / "probe.py"
+    probe.write_text('import importlib\nimportlib.import_module("wifi_graph_node.graph")\n')
+    assert _floor_of(next(m for m in _modules(probe) if m.startswith("wifi"))) == (
+        "node:wifi_graph_node"
+    )
+
+
+def test_every_python_file_lives_on_a_floor():
+    """No loose module beside the floors: a newcomer knows where each file belongs."""
+    loose = [
+        str(path.relative_to(ROOT))
+        for path in (ROOT / "wais_ros").glob("*.py")
+        if path.name != "__init__.py"
+    ]
+    assert loose == []

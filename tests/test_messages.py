@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from wais_ros.bags.kit import RosbagsKit
-from wais_ros.measurements import (
+from wais_ros.core.bags.kit import RosbagsKit
+from wais_ros.core.measurements import (
     AccessPointEstimate,
     BearingMeasurement,
     CsiFrame,
@@ -13,7 +13,7 @@ from wais_ros.measurements import (
     mac_from_str,
     mac_to_str,
 )
-from wais_ros.messages import (
+from wais_ros.core.messages import (
     ap_map_msg,
     aps_from_map,
     bearing_from_msg,
@@ -28,7 +28,7 @@ from wais_ros.messages import (
     transforms_from_tf,
     wifi_from_frame,
 )
-from wais_ros.ros.kit import RclpyKit
+from wais_ros.core.ros.kit import RclpyKit
 
 KITS = {"rosbags": RosbagsKit, "rclpy": RclpyKit}
 MAC = bytes([0, 0x11, 0x32, 0xAB, 0xCD, 0xEF])

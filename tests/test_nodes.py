@@ -12,7 +12,7 @@ from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters
 
 from csi_node.config import CsiConfig
 from processing_node.config import ProcessingConfig
-from wais_ros.config import parameter_specs
+from wais_ros.core.config import parameter_specs
 from wifi_graph_node.config import GraphConfig
 
 BIN = Path(sys.executable).parent

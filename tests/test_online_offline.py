@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wais_ros.bags.io import read_messages
-from wais_ros.messages import odometry_from_msg
+from wais_ros.core.bags.io import read_messages
+from wais_ros.core.messages import odometry_from_msg
 
 WAIS = str(Path(sys.executable).parent / "wais")
 

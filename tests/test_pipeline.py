@@ -30,7 +30,7 @@ def small_run(tmp_path_factory):
 
 
 def test_run_writes_every_output(small_run):
-    from wais_ros.bags.io import topics_of
+    from wais_ros.core.bags.io import topics_of
 
     _, out, stdout = small_run
     assert "corrected poses" in stdout
@@ -94,7 +94,7 @@ def test_eval_gate_fails_naming_the_figure(small_run):
 
 
 def test_run_is_deterministic(small_run, tmp_path):
-    from wais_ros.bags.io import read_raw
+    from wais_ros.core.bags.io import read_raw
 
     bag, out, _ = small_run
     again = tmp_path / "again"

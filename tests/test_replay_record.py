@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wais_ros.bags.io import BagWriter, read_messages, read_raw
-from wais_ros.bags.kit import RosbagsKit
-from wais_ros.measurements import CsiFrame, OdometrySample
-from wais_ros.messages import odometry_msg, wifi_from_frame
+from wais_ros.core.bags.io import BagWriter, read_messages, read_raw
+from wais_ros.core.bags.kit import RosbagsKit
+from wais_ros.core.measurements import CsiFrame, OdometrySample
+from wais_ros.core.messages import odometry_msg, wifi_from_frame
 
 WAIS = [str(Path(sys.executable).parent / "wais")]
 

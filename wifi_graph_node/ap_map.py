@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from wais_ros.errors import WaisError
-from wais_ros.geometry import quaternion_from_matrix
-from wais_ros.measurements import AccessPointEstimate, mac_from_str, mac_to_str
+from wais_ros.core.errors import WaisError
+from wais_ros.core.geometry import quaternion_from_matrix
+from wais_ros.core.measurements import AccessPointEstimate, mac_from_str, mac_to_str
 
 FORMAT = "wais-ros ap map 1"
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import gtsam
 import numpy as np
 
-from wais_ros.measurements import AccessPointEstimate, OdometrySample
+from wais_ros.core.measurements import AccessPointEstimate, OdometrySample
 from wifi_graph_node.graph import WifiGraph
 from wifi_graph_node.poses import quaternion_xyzw
 

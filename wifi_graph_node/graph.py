@@ -15,9 +15,9 @@ from pathlib import Path
 import gtsam
 import numpy as np
 
-from wais_ros.counters import Counters
-from wais_ros.errors import ConfigError
-from wais_ros.measurements import (
+from wais_ros.core.counters import Counters
+from wais_ros.core.errors import ConfigError
+from wais_ros.core.measurements import (
     AccessPointEstimate,
     BearingMeasurement,
     OdometrySample,

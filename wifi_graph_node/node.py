@@ -17,13 +17,13 @@ from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
-from wais_ros import messages
-from wais_ros.measurements import AccessPointEstimate, mac_to_str
-from wais_ros.ros.kit import RclpyKit
-from wais_ros.ros.parameters import declare_config
-from wais_ros.ros.qos import PUBLISHER_EVENTS
-from wais_ros.ros.run import run_node
-from wais_ros.time import stamp_to_ns
+from wais_ros.core import messages
+from wais_ros.core.measurements import AccessPointEstimate, mac_to_str
+from wais_ros.core.ros.kit import RclpyKit
+from wais_ros.core.ros.parameters import declare_config
+from wais_ros.core.ros.qos import PUBLISHER_EVENTS
+from wais_ros.core.ros.run import run_node
+from wais_ros.core.time import stamp_to_ns
 from wifi_graph_node.ap_map import uncertainty_ellipsoid
 from wifi_graph_node.config import GraphConfig
 from wifi_graph_node.graph import WifiGraph

@@ -5,8 +5,8 @@ time odometry passes its stamp plus ``wait`` goes on alone, with the default sig
 still reaches the graph before its ``bearing_delay`` is up.
 """
 
-from wais_ros.counters import Counters
-from wais_ros.measurements import BearingMeasurement, BearingQuality
+from wais_ros.core.counters import Counters
+from wais_ros.core.measurements import BearingMeasurement, BearingQuality
 
 
 class BearingPairer:

@@ -3,8 +3,8 @@
 import gtsam
 import numpy as np
 
-from wais_ros.geometry import pose_from_xyzrpy
-from wais_ros.measurements import OdometrySample
+from wais_ros.core.geometry import pose_from_xyzrpy
+from wais_ros.core.measurements import OdometrySample
 
 #: ROS covariance order (x, y, z, rot x, rot y, rot z) -> gtsam Pose3 tangent (rot, trans)
 ROS_TO_GTSAM = np.array([3, 4, 5, 0, 1, 2])

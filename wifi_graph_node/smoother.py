@@ -13,7 +13,7 @@ long runs; the APs are re-stamped on every update so that they are never margina
 import gtsam
 import numpy as np
 
-from wais_ros.errors import ConfigError
+from wais_ros.core.errors import ConfigError
 
 POSE_CHAR = "x"
 AP_CHAR = "l"

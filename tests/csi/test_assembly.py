@@ -10,9 +10,9 @@ from csi_node.pcap import CapturedPacket, PcapReader, write_pcap
 from csi_node.sources import capture_frames
 from tests.csi.packets import MAC, float_words, payload
 from tests.csi.shared import SHARED_PCAP
-from wais_ros.bags.kit import RosbagsKit
-from wais_ros.counters import Counters
-from wais_ros.messages import csi_from_wifi, wifi_from_frame
+from wais_ros.core.bags.kit import RosbagsKit
+from wais_ros.core.counters import Counters
+from wais_ros.core.messages import csi_from_wifi, wifi_from_frame
 
 MS = 1_000_000
 

@@ -13,12 +13,12 @@ from csi_node.pcap import CapturedPacket, PcapReader, write_pcap
 from csi_node.sources import BagSource, capture_frames
 from tests.csi.packets import CHANSPEC, payload
 from tests.csi.shared import SHARED_PCAP
-from wais_ros.bags.io import BagWriter
-from wais_ros.bags.kit import RosbagsKit
-from wais_ros.counters import Counters
-from wais_ros.errors import ConfigError, WaisError
-from wais_ros.measurements import OdometrySample
-from wais_ros.messages import odometry_msg
+from wais_ros.core.bags.io import BagWriter
+from wais_ros.core.bags.kit import RosbagsKit
+from wais_ros.core.counters import Counters
+from wais_ros.core.errors import ConfigError, WaisError
+from wais_ros.core.measurements import OdometrySample
+from wais_ros.core.messages import odometry_msg
 
 DECODER_DROPS = (
     "truncated",

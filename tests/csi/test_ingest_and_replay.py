@@ -14,12 +14,11 @@ from csi_node.ingest import CsiIngest
 from csi_node.pcap import PcapReader
 from csi_node.sources import BagSource, PcapSource, capture_frames
 from tests.csi.shared import SHARED_PCAP
-from wais_ros.bags.io import read_messages
-from wais_ros.bags.kit import RosbagsKit
-from wais_ros.bags.types import ROS1_BEARING, ros1_typestore
-from wais_ros.cli.main import main as wais
-from wais_ros.measurements import BearingMeasurement, OdometrySample, TransformSample
-from wais_ros.messages import (
+from wais_ros.core.bags.io import read_messages
+from wais_ros.core.bags.kit import RosbagsKit
+from wais_ros.core.bags.types import ROS1_BEARING, ros1_typestore
+from wais_ros.core.measurements import BearingMeasurement, OdometrySample, TransformSample
+from wais_ros.core.messages import (
     bearing_from_msg,
     bearing_msg,
     frame_from_wifi,
@@ -29,6 +28,7 @@ from wais_ros.messages import (
     transforms_from_tf,
     wifi_from_frame,
 )
+from wais_ros.tools.cli.main import main as wais
 
 
 @pytest.fixture(scope="module")

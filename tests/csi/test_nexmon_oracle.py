@@ -24,7 +24,7 @@ from csi_node.pcap import CapturedPacket, PcapReader, write_pcap
 from csi_node.sources import capture_frames
 from tests.csi.packets import CHANSPEC, float_words, payload
 from tests.csi.shared import SHARED_PCAP
-from wais_ros.counters import Counters
+from wais_ros.core.counters import Counters
 
 CSIREAD_CHIP = {
     "bcm4366c0": "4366c0",

@@ -18,9 +18,9 @@ from csi_node.ingest import CsiIngest
 from csi_node.pcap import PcapReader
 from csi_node.sources import capture_frames
 from tests.csi.shared import SHARED_PCAP
-from wais_ros.counters import Counters
-from wais_ros.messages import frame_from_wifi
-from wais_ros.ros.qos import STREAM
+from wais_ros.core.counters import Counters
+from wais_ros.core.messages import frame_from_wifi
+from wais_ros.core.ros.qos import STREAM
 
 BIN = Path(sys.executable).parent
 N_PACKETS = 293

@@ -3,7 +3,7 @@
 import gtsam
 import numpy as np
 
-from wais_ros.geometry import azimuth_in_frame
+from wais_ros.core.geometry import azimuth_in_frame
 from wifi_graph_node import factors
 from wifi_graph_node.poses import pose3_from_xyzrpy
 

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from tests.graph.world import CORRIDOR_APS, CORRIDOR_ROUTE, feed, make_world
-from wais_ros.errors import ConfigError
-from wais_ros.evaluation.trajectory import ap_errors, trajectory_errors
-from wais_ros.geometry import pose_matrix
-from wais_ros.measurements import BearingMeasurement, OdometrySample
+from wais_ros.core.errors import ConfigError
+from wais_ros.core.geometry import pose_matrix
+from wais_ros.core.measurements import BearingMeasurement, OdometrySample
+from wais_ros.tools.evaluation.trajectory import ap_errors, trajectory_errors
 from wifi_graph_node.ap_map import load_ap_map, save_ap_map
 from wifi_graph_node.batch import batch_optimum
 from wifi_graph_node.config import GraphConfig

@@ -13,8 +13,8 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rf_msgs.msg import AccessPointMap, Bearing, BearingQuality
 
 from tests.graph.world import make_world
-from wais_ros import messages
-from wais_ros.ros.kit import RclpyKit
+from wais_ros.core import messages
+from wais_ros.core.ros.kit import RclpyKit
 from wifi_graph_node.ap_map import load_ap_map
 
 BIN = Path(sys.executable).parent

@@ -3,8 +3,8 @@
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from wais_ros.evaluation.trajectory import ap_errors, rigid_alignment, trajectory_errors
-from wais_ros.measurements import AccessPointEstimate, OdometrySample
+from wais_ros.core.measurements import AccessPointEstimate, OdometrySample
+from wais_ros.tools.evaluation.trajectory import ap_errors, rigid_alignment, trajectory_errors
 
 
 def _trajectory(n=200, yaw=0.0, shift=(0.0, 0.0, 0.0), noise=0.0, seed=0):

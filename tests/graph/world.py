@@ -12,13 +12,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from processing_node import estimator
-from wais_ros.geometry import (
+from wais_ros.core.geometry import (
     azimuth_in_frame,
     pose_from_xyzrpy,
     pose_matrix,
     quaternion_from_yaw,
 )
-from wais_ros.measurements import AccessPointEstimate, BearingMeasurement, OdometrySample
+from wais_ros.core.measurements import AccessPointEstimate, BearingMeasurement, OdometrySample
 
 NS = 1_000_000_000
 

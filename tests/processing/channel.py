@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wais_ros.measurements import CsiFrame
+from wais_ros.core.measurements import CsiFrame
 
 C = 299_792_458.0
 SPACING = 312_500.0

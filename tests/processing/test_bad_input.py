@@ -9,7 +9,7 @@ from processing_node.compensation import save_compensation
 from processing_node.config import ProcessingConfig
 from processing_node.estimator import BearingEstimator
 from tests.processing.channel import moving_frames
-from wais_ros.errors import ConfigError
+from wais_ros.core.errors import ConfigError
 
 
 def _frames(n: int = 12, **kwargs):

@@ -5,12 +5,17 @@ import yaml
 
 from processing_node.compensation import load_compensation_dir
 from tests.processing.channel import SQUARE, Path, channel, frame, hardware_offsets
-from wais_ros.bags.io import BagWriter
-from wais_ros.bags.kit import RosbagsKit
-from wais_ros.cli.main import main
-from wais_ros.geometry import azimuth_in_frame, pose_from_xyzrpy, pose_matrix, quaternion_from_yaw
-from wais_ros.measurements import AccessPointEstimate, OdometrySample
-from wais_ros.messages import ap_map_msg, odometry_msg, wifi_from_frame
+from wais_ros.core.bags.io import BagWriter
+from wais_ros.core.bags.kit import RosbagsKit
+from wais_ros.core.geometry import (
+    azimuth_in_frame,
+    pose_from_xyzrpy,
+    pose_matrix,
+    quaternion_from_yaw,
+)
+from wais_ros.core.measurements import AccessPointEstimate, OdometrySample
+from wais_ros.core.messages import ap_map_msg, odometry_msg, wifi_from_frame
+from wais_ros.tools.cli.main import main
 
 AP = bytes([2, 0, 0, 0, 0, 5])
 AP_POSITION = np.array([1.0, 2.0, 1.5])

@@ -8,7 +8,7 @@ from processing_node.compensation import save_compensation
 from processing_node.config import ProcessingConfig
 from processing_node.estimator import BearingEstimator
 from tests.processing.channel import SQUARE, Path, channel, frame, hardware_offsets, moving_frames
-from wais_ros.errors import WaisError
+from wais_ros.core.errors import WaisError
 
 
 def _calibration_run(offsets, rng, n=300, thetas=None, reflection_gain=0.3):

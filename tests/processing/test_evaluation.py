@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from wais_ros.evaluation.bearings import bearing_errors_deg, bearing_figures, window_fraction
-from wais_ros.geometry import quaternion_from_yaw
-from wais_ros.measurements import AccessPointEstimate, BearingMeasurement, OdometrySample
+from wais_ros.core.geometry import quaternion_from_yaw
+from wais_ros.core.measurements import AccessPointEstimate, BearingMeasurement, OdometrySample
+from wais_ros.tools.evaluation.bearings import bearing_errors_deg, bearing_figures, window_fraction
 
 AP = bytes([2, 0, 0, 0, 0, 9])
 

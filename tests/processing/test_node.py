@@ -13,9 +13,9 @@ import rclpy
 from rf_msgs.msg import Bearing, BearingQuality, Wifi
 
 from tests.processing.channel import moving_frames
-from wais_ros.messages import bearing_from_msg, wifi_from_frame
-from wais_ros.ros.kit import RclpyKit
-from wais_ros.ros.qos import STREAM
+from wais_ros.core.messages import bearing_from_msg, wifi_from_frame
+from wais_ros.core.ros.kit import RclpyKit
+from wais_ros.core.ros.qos import STREAM
 
 BIN = Path(sys.executable).parent
 

@@ -1,1 +1,1 @@
-"""Tests of the simulator (wais_ros.sim)."""
+"""Tests of the simulator (wais_ros.tools.sim)."""

@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from wais_ros.sim.channel import (
+from wais_ros.core.subcarriers import centre_frequency_hz, subcarrier_frequencies_hz
+from wais_ros.tools.sim.channel import (
     channel_response,
     free_space_loss_1m_db,
     propagation_paths,
 )
-from wais_ros.sim.floorplan import FloorPlan, mirror_points
-from wais_ros.sim.scenario import Material, Wall
-from wais_ros.subcarriers import centre_frequency_hz, subcarrier_frequencies_hz
+from wais_ros.tools.sim.floorplan import FloorPlan, mirror_points
+from wais_ros.tools.sim.scenario import Material, Wall
 
 C = 299_792_458.0
 SQUARE = np.array([[0.0, 0.0], [0.0, 0.019], [-0.019, 0.0], [-0.019, 0.019]])

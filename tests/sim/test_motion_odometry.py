@@ -5,10 +5,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from wais_ros.sim.drift_models import DriftParameters, drift_parameters
-from wais_ros.sim.motion import Trajectory, drive, trapezoid
-from wais_ros.sim.odometry import body_increments, drift, integrate
-from wais_ros.sim.scenario import load_scenario
+from wais_ros.tools.sim.drift_models import DriftParameters, drift_parameters
+from wais_ros.tools.sim.motion import Trajectory, drive, trapezoid
+from wais_ros.tools.sim.odometry import body_increments, drift, integrate
+from wais_ros.tools.sim.scenario import load_scenario
 
 ZERO = DriftParameters(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 

@@ -5,14 +5,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from wais_ros.sim.receiver import (
+from wais_ros.core.subcarriers import subcarrier_frequencies_hz, used_bins, used_subcarriers
+from wais_ros.tools.sim.receiver import (
     Receiver,
     apply_chip_quirks,
     hardware_phase_offsets,
     noise_floor_dbm,
 )
-from wais_ros.sim.scenario import load_scenario
-from wais_ros.subcarriers import subcarrier_frequencies_hz, used_bins, used_subcarriers
+from wais_ros.tools.sim.scenario import load_scenario
 
 C = 299_792_458.0
 SQUARE = np.array([[0.0, 0.0], [0.0, 0.019], [-0.019, 0.0], [-0.019, 0.019]])

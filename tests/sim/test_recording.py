@@ -6,15 +6,15 @@ import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from wais_ros.bags.io import read_messages, topics_of
-from wais_ros.errors import WaisError
-from wais_ros.geometry import yaw_of_quaternion
-from wais_ros.measurements import mac_from_str
-from wais_ros.messages import aps_from_map, frame_from_wifi, odometry_from_msg
-from wais_ros.sim import load_scenario, simulate
-from wais_ros.sim.receiver import hardware_phase_offsets
-from wais_ros.subcarriers import used_bins
-from wais_ros.time import stamp_to_ns
+from wais_ros.core.bags.io import read_messages, topics_of
+from wais_ros.core.errors import WaisError
+from wais_ros.core.geometry import yaw_of_quaternion
+from wais_ros.core.measurements import mac_from_str
+from wais_ros.core.messages import aps_from_map, frame_from_wifi, odometry_from_msg
+from wais_ros.core.subcarriers import used_bins
+from wais_ros.core.time import stamp_to_ns
+from wais_ros.tools.sim import load_scenario, simulate
+from wais_ros.tools.sim.receiver import hardware_phase_offsets
 
 TOPICS = {
     "/csi": "rf_msgs/msg/Wifi",
@@ -119,7 +119,7 @@ def test_params_file_uses_only_existing_parameter_names(small):
         },
     }
     from processing_node.config import ProcessingConfig
-    from wais_ros.config import load_config
+    from wais_ros.core.config import load_config
     from wifi_graph_node.config import GraphConfig
 
     assert (

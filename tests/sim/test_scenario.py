@@ -8,11 +8,16 @@ import numpy as np
 import pytest
 import yaml
 
-from wais_ros.errors import ConfigError, WaisError
-from wais_ros.sim.channel import propagation_paths
-from wais_ros.sim.floorplan import FloorPlan
-from wais_ros.sim.motion import drive
-from wais_ros.sim.scenario import list_scenarios, load_scenario, recording_digest, scenario_dir
+from wais_ros.core.errors import ConfigError, WaisError
+from wais_ros.tools.sim.channel import propagation_paths
+from wais_ros.tools.sim.floorplan import FloorPlan
+from wais_ros.tools.sim.motion import drive
+from wais_ros.tools.sim.scenario import (
+    list_scenarios,
+    load_scenario,
+    recording_digest,
+    scenario_dir,
+)
 
 NAMES = ["office", "office-calibrated", "calibration", "corridor", "small"]
 
@@ -123,7 +128,15 @@ def test_cli_bad_input_is_one_line_and_exit_2(tmp_path):
     path = write(tmp_path, {"access_points.0.packet_rate_hz": -1})
     for args in (["--scenario", str(path)], ["--scenario", "nope"]):
         out = subprocess.run(
-            [sys.executable, "-m", "wais_ros.cli.main", "sim", *args, "--out", str(tmp_path / "o")],
+            [
+                sys.executable,
+                "-m",
+                "wais_ros.tools.cli.main",
+                "sim",
+                *args,
+                "--out",
+                str(tmp_path / "o"),
+            ],
             capture_output=True,
             text=True,
             timeout=60,
@@ -132,7 +145,7 @@ def test_cli_bad_input_is_one_line_and_exit_2(tmp_path):
         lines = out.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("wais sim: error:"), out.stderr
     listed = subprocess.run(
-        [sys.executable, "-m", "wais_ros.cli.main", "sim", "--list"],
+        [sys.executable, "-m", "wais_ros.tools.cli.main", "sim", "--list"],
         capture_output=True,
         text=True,
         timeout=60,

@@ -1,0 +1,131 @@
+"""Node parameters: declared once as a dataclass, used by the rclpy node and by ``wais run``.
+
+Each node's algorithm package defines its parameters as a dataclass whose fields carry a
+description (``param(default, "...")``). The rclpy node declares exactly those parameters with
+their defaults and descriptions; the offline tools read the same ROS 2 ``--params-file`` YAML
+into the same dataclass. One params file therefore serves both paths.
+"""
+
+import dataclasses
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from wais_ros.core.errors import ConfigError
+
+T = TypeVar("T")
+
+_DESCRIPTION = "description"
+
+
+_ITEM = "item"
+
+
+def param(default: Any, description: str, item: type | None = None) -> Any:
+    """A dataclass field that is a node parameter with a default and a one-line description.
+
+    List parameters name their item type (``item=float``) so that an empty default still
+    declares a typed ROS parameter.
+    """
+    metadata = {_DESCRIPTION: description}
+    if isinstance(default, list):
+        if item is None:
+            raise TypeError("list parameters need item=")
+        metadata[_ITEM] = item
+        return dataclasses.field(default_factory=lambda: list(default), metadata=metadata)
+    return dataclasses.field(default=default, metadata=metadata)
+
+
+@dataclasses.dataclass(frozen=True)
+class ParameterSpec:
+    """One declared parameter: its name, default value, Python type and description."""
+
+    name: str
+    default: Any
+    kind: type
+    description: str
+    item: type | None = None
+
+
+def parameter_specs(cls: type) -> list[ParameterSpec]:
+    """The parameters a config dataclass declares, in field order."""
+    specs = []
+    for f in dataclasses.fields(cls):
+        default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+        specs.append(
+            ParameterSpec(
+                f.name, default, type(default), f.metadata[_DESCRIPTION], f.metadata.get(_ITEM)
+            )
+        )
+    return specs
+
+
+def _coerce(spec: ParameterSpec, value: Any) -> Any:
+    """``value`` as the spec's type, or a ConfigError naming the parameter."""
+    kind = spec.kind
+    if kind is float and isinstance(value, int | float) and not isinstance(value, bool):
+        return float(value)
+    if kind is list:
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"parameter '{spec.name}' must be a list, got {value!r}")
+        if spec.item is float:
+            if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+                raise ConfigError(f"parameter '{spec.name}' must be a list of numbers")
+            return [float(v) for v in value]
+        if not all(isinstance(v, spec.item) and not isinstance(v, bool) for v in value):
+            raise ConfigError(f"parameter '{spec.name}' must be a list of {spec.item.__name__}")
+        return list(value)
+    if isinstance(value, kind) and not (kind is int and isinstance(value, bool)):
+        return value
+    raise ConfigError(f"parameter '{spec.name}' must be {kind.__name__}, got {value!r}")
+
+
+def config_from_mapping(cls: type[T], values: Mapping[str, Any]) -> T:
+    """Build a config dataclass from parameter values; unknown names are an error."""
+    specs = {s.name: s for s in parameter_specs(cls)}
+    unknown = sorted(set(values) - set(specs) - {"use_sim_time"})
+    if unknown:
+        raise ConfigError(f"unknown parameter(s) for {cls.__name__}: {', '.join(unknown)}")
+    return cls(**{k: _coerce(specs[k], v) for k, v in values.items() if k in specs})
+
+
+def read_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
+    """The ``ros__parameters`` of one node in a ROS 2 params file (``/**`` entries included)."""
+    path = Path(path)
+    try:
+        document = yaml.safe_load(path.read_text()) or {}
+    except FileNotFoundError:
+        raise ConfigError(f"params file not found: {path}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"params file {path} is not valid YAML: {exc}") from None
+    if not isinstance(document, dict):
+        raise ConfigError(f"params file {path} must map node names to ros__parameters")
+    merged: dict[str, Any] = {}
+    for key in ("/**", node_name, f"/{node_name}"):
+        section = document.get(key)
+        if section is None:
+            continue
+        if not isinstance(section, dict) or not isinstance(
+            section.get("ros__parameters", {}), dict
+        ):
+            raise ConfigError(f"params file {path}: '{key}' must hold a ros__parameters mapping")
+        merged.update(section.get("ros__parameters") or {})
+    return merged
+
+
+def write_params_with(base: str | Path, out: str | Path, node_name: str, **values: Any) -> Path:
+    """A copy of the params file ``base`` at ``out`` with ``values`` set for one node."""
+    document = yaml.safe_load(Path(base).read_text()) or {}
+    section = document.setdefault(node_name, {}).setdefault("ros__parameters", {})
+    section.update(values)
+    Path(out).write_text(yaml.safe_dump(document, sort_keys=False))
+    return Path(out)
+
+
+def load_config(cls: type[T], params_file: str | Path | None, node_name: str) -> T:
+    """A node's config from a params file (defaults where the file is silent or absent)."""
+    if params_file is None:
+        return cls()
+    return config_from_mapping(cls, read_params_file(params_file, node_name))

@@ -1,0 +1,187 @@
+"""``wais eval``: every figure of a run against the ground truth of its reference recording.
+
+The run (``wais run`` output, or a live recording of the nodes' topics) is compared with the
+reference's ``/ground_truth`` and ``/ground_truth/access_points``: the real-time estimate
+(``/wais/odometry``), the smoothed keyframes (last ``/wais/path``), the batch optimum
+(``/wais/batch/path``, written by ``wais run``), the input odometry alone, the AP map and the
+bearings. Keys are flat, in metres and degrees, ``None`` where the run has no such output.
+"""
+
+import math
+import operator
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wais_ros.core.bags.io import read_messages, topics_of
+from wais_ros.core.config import read_params_file
+from wais_ros.core.errors import WaisError
+from wais_ros.core.measurements import AccessPointEstimate, BearingMeasurement, OdometrySample
+from wais_ros.core.messages import (
+    aps_from_map,
+    bearing_from_msg,
+    odometry_from_msg,
+    poses_from_path,
+)
+from wais_ros.core.time import stamp_to_ns
+from wais_ros.tools.evaluation.trajectory import ap_errors, trajectory_errors
+
+INTERFACE_KEYS = (
+    "ate_median_m",
+    "ate_p90_m",
+    "ate_rmse_m",
+    "odom_ate_median_m",
+    "orientation_median_deg",
+    "bearing_median_deg",
+    "bearing_p90_deg",
+    "ap_error_median_m",
+)
+
+
+@dataclass
+class RunData:
+    """What a run produced."""
+
+    odometry: list[OdometrySample] = field(default_factory=list)
+    path: list[OdometrySample] = field(default_factory=list)
+    batch_path: list[OdometrySample] = field(default_factory=list)
+    access_points: list[AccessPointEstimate] = field(default_factory=list)
+    bearings: list[BearingMeasurement] = field(default_factory=list)
+
+
+@dataclass
+class ReferenceData:
+    """The truth a simulated recording carries, and its input odometry."""
+
+    ground_truth: list[OdometrySample] = field(default_factory=list)
+    odometry: list[OdometrySample] = field(default_factory=list)
+    access_points: list[AccessPointEstimate] = field(default_factory=list)
+    radio_pose: list[float] = field(default_factory=lambda: [0.0] * 6)
+    #: stamps of the CSI frames of each AP (for the share of windows that gave a bearing)
+    frame_stamps: dict[bytes, np.ndarray] = field(default_factory=dict)
+
+
+def _key(stamp: Any, txmac: Any) -> tuple[int, bytes]:
+    return stamp_to_ns(stamp), bytes(bytearray(txmac))
+
+
+def read_run(path: str | Path) -> RunData:
+    """The outputs of a run (any of them may be missing)."""
+    data = RunData()
+    wanted = ["/wais/odometry", "/wais/path", "/wais/batch/path", "/wais/access_points"]
+    wanted += ["/bearing", "/bearing/quality"]
+    present = [t for t in wanted if t in topics_of(path)]
+    if not present:
+        raise WaisError(f"{path} has none of the outputs of a run ({', '.join(wanted)})")
+    qualities, bearings = {}, []
+    for m in read_messages(path, present):
+        if m.topic == "/wais/odometry":
+            data.odometry.append(odometry_from_msg(m.msg))
+        elif m.topic == "/wais/path":
+            data.path = poses_from_path(m.msg)
+        elif m.topic == "/wais/batch/path":
+            data.batch_path = poses_from_path(m.msg)
+        elif m.topic == "/wais/access_points":
+            data.access_points = aps_from_map(m.msg)
+        elif m.topic == "/bearing/quality":
+            qualities[_key(m.msg.header.stamp, m.msg.txmac)] = m.msg
+        else:
+            bearings.append(m.msg)
+    for msg in bearings:
+        try:
+            data.bearings.append(
+                bearing_from_msg(msg, qualities.get(_key(msg.header.stamp, msg.txmac)))
+            )
+        except ValueError:
+            continue
+    return data
+
+
+def read_reference(path: str | Path) -> ReferenceData:
+    """The ground truth of a simulated recording (and the radio pose of its params file)."""
+    data = ReferenceData()
+    topics = topics_of(path)
+    if "/ground_truth" not in topics:
+        raise WaisError(f"{path} has no /ground_truth: it cannot serve as a reference")
+    names = ("/ground_truth", "/odom", "/ground_truth/access_points", "/csi")
+    frames: dict[bytes, list[int]] = {}
+    for m in read_messages(path, [t for t in names if t in topics]):
+        if m.topic == "/csi":
+            frames.setdefault(bytes(bytearray(m.msg.txmac)), []).append(m.stamp_ns)
+        elif m.topic == "/ground_truth":
+            data.ground_truth.append(odometry_from_msg(m.msg))
+        elif m.topic == "/odom":
+            data.odometry.append(odometry_from_msg(m.msg))
+        else:
+            data.access_points = aps_from_map(m.msg)
+    data.frame_stamps = {mac: np.array(stamps) for mac, stamps in frames.items()}
+    params = Path(path) / "params.yaml"
+    if params.exists():
+        graph = read_params_file(params, "wifi_graph_node")
+        data.radio_pose = list(graph.get("radio_pose", data.radio_pose))
+    return data
+
+
+def evaluate(run: RunData, reference: ReferenceData, hop_s: float = 0.5) -> dict[str, Any]:
+    """All figures as one flat dict (INTERFACE.md keys first); ``hop_s`` is the bearing hop."""
+    from wais_ros.tools.evaluation.bearings import bearing_figures
+
+    figures: dict[str, Any] = dict.fromkeys(INTERFACE_KEYS)
+    truth = reference.ground_truth
+    for prefix, trajectory in (
+        ("", run.odometry),
+        ("smoothed_", run.path),
+        ("batch_", run.batch_path),
+        ("odom_", reference.odometry),
+    ):
+        if trajectory:
+            figures.update(trajectory_errors(trajectory, truth, prefix))
+    if run.odometry and reference.odometry and figures["ate_median_m"]:
+        figures["odom_over_ours_median"] = figures["odom_ate_median_m"] / figures["ate_median_m"]
+    if run.odometry and run.batch_path and figures.get("batch_ate_median_m"):
+        figures["ours_over_batch_median"] = figures["ate_median_m"] / figures["batch_ate_median_m"]
+    if run.access_points and reference.access_points:
+        figures.update(ap_errors(run.access_points, reference.access_points))
+    if run.bearings and reference.access_points:
+        figures.update(
+            bearing_figures(
+                run.bearings,
+                truth,
+                reference.access_points,
+                reference.radio_pose,
+                reference.frame_stamps or None,
+                hop_s,
+            )
+        )
+    return figures
+
+
+_REQUIREMENT = re.compile(r"^\s*([A-Za-z0-9_./-]+)\s*(<=|>=|==|<|>)\s*([-+0-9.eE]+)\s*$")
+_OPERATORS = {"<=": operator.le, ">=": operator.ge, "<": operator.lt, ">": operator.gt}
+_OPERATORS["=="] = operator.eq
+
+
+def parse_requirement(text: str) -> tuple[str, str, float]:
+    """``("ate_median_m", "<=", 0.5)`` from ``"ate_median_m<=0.5"``; WaisError if malformed."""
+    match = _REQUIREMENT.match(text)
+    if not match:
+        raise WaisError(f"requirement must look like KEY<=NUMBER (or >=, <, >, ==), got {text!r}")
+    return match.group(1), match.group(2), float(match.group(3))
+
+
+def failed_requirements(figures: dict[str, Any], requirements: list[str]) -> list[str]:
+    """One line per requirement the figures do not meet (a missing figure fails too)."""
+    failures = []
+    for text in requirements:
+        key, op, bound = parse_requirement(text)
+        value = figures.get(key)
+        if key not in figures:
+            failures.append(f"{key}: no such figure")
+        elif value is None or (isinstance(value, float) and math.isnan(value)):
+            failures.append(f"{key}: the run has no such output (required {op} {bound:g})")
+        elif not _OPERATORS[op](value, bound):
+            failures.append(f"{key} = {value:.4g}, required {op} {bound:g}")
+    return failures

@@ -1,0 +1,50 @@
+"""The nodes in one process on one executor, as a ROS 2 component container runs them.
+
+For small computers: one Python interpreter, one DDS participant set, one copy of numpy and
+gtsam in memory. ``python -m wais_ros.tools.ros.entry composed [NODE ...] --ros-args ...``.
+"""
+
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from wais_ros.core.errors import WaisError
+from wais_ros.core.ros.run import close_node
+
+
+def _node_classes() -> dict[str, type]:
+    from csi_node.node import CsiNode
+    from processing_node.node import ProcessingNode
+    from wifi_graph_node.node import WifiGraphNode
+
+    return {
+        "csi_node": CsiNode,
+        "processing_node": ProcessingNode,
+        "wifi_graph_node": WifiGraphNode,
+    }
+
+
+def main() -> int:
+    argv = sys.argv
+    split = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
+    classes = _node_classes()
+    names = argv[1:split] or list(classes)
+    rclpy.init(args=argv)
+    executor = SingleThreadedExecutor()
+    nodes = []
+    try:
+        nodes = [classes[name]() for name in names]
+        for node in nodes:
+            executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except WaisError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        for node in nodes:
+            close_node(node)
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,104 @@
+"""``wais record``: write live topics to a rosbag2 recording, losslessly (like ros2 bag record).
+
+Subscriptions take the wire bytes (``raw=True``) and write them as they are; RELIABLE +
+KEEP_ALL so that nothing is dropped while the writer keeps up. Message types are discovered from
+the ROS graph; topics that appear later are picked up when they do.
+"""
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from wais_ros.core.bags.io import BagWriter
+from wais_ros.core.ros.kit import message_class
+from wais_ros.core.ros.qos import STREAM
+
+
+class Recorder:
+    """Subscribes to the asked topics as they appear and writes what they carry."""
+
+    def __init__(
+        self, node: Node, writer: BagWriter, topics: list[str], log: Callable[[str], None]
+    ) -> None:
+        self.node, self.writer, self.log = node, writer, log
+        self.pending = list(topics)
+        self.unmatched: dict[str, Any] = {}
+        self.last_message = time.monotonic()
+        # On the steady clock: under use_sim_time a ROS-time timer waits for /clock, so topics
+        # would be found only once a replay runs, and its first messages missed.
+        node.create_timer(0.2, self.discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.discover()
+
+    def discover(self) -> None:
+        """Subscribe to each asked topic once the graph knows its type."""
+        known = dict(self.node.get_topic_names_and_types())
+        for topic in list(self.pending):
+            types = known.get(topic)
+            if not types:
+                continue
+            msgtype = types[0]
+            self.unmatched[topic] = self.node.create_subscription(
+                message_class(msgtype),
+                topic,
+                lambda raw, t=topic, m=msgtype: self.write(t, m, raw),
+                STREAM,
+                raw=True,
+            )
+            self.pending.remove(topic)
+        # Say so only once a publisher is matched: what it publishes from then on is recorded.
+        for topic, subscription in list(self.unmatched.items()):
+            if subscription.get_publisher_count() > 0:
+                del self.unmatched[topic]
+                self.log(f"subscribed to {topic}")
+
+    def write(self, topic: str, msgtype: str, raw: bytes) -> None:
+        self.last_message = time.monotonic()
+        self.writer.write_raw(topic, msgtype, self.node.get_clock().now().nanoseconds, raw)
+
+
+def record(
+    out: str | Path,
+    topics: list[str],
+    storage: str = "mcap",
+    duration_s: float | None = None,
+    use_sim_time: bool = False,
+    log: Callable[[str], None] = print,
+    idle_s: float | None = None,
+) -> int:
+    """Record until SIGINT, ``duration_s``, or ``idle_s`` without a message once one came.
+
+    The recording is always closed properly.
+    """
+    rclpy.init(args=[])
+    overrides = [Parameter("use_sim_time", value=True)] if use_sim_time else []
+    node = rclpy.create_node("wais_record", parameter_overrides=overrides)
+    writer = BagWriter(out, storage)
+    try:
+        with writer:
+            recorder = Recorder(node, writer, topics, log)
+            log(f"recording {', '.join(topics)} to {out}")
+            end = None if duration_s is None else time.monotonic() + duration_s
+            try:
+                while rclpy.ok() and (end is None or time.monotonic() < end):
+                    rclpy.spin_once(node, timeout_sec=0.1)
+                    quiet = time.monotonic() - recorder.last_message
+                    if idle_s is not None and writer.counts and quiet > idle_s:
+                        log(f"no message for {idle_s:g} s: stopping")
+                        break
+            except (KeyboardInterrupt, ExternalShutdownException):
+                pass
+            if recorder.pending:
+                log(f"never seen: {', '.join(recorder.pending)}")
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    counts = ", ".join(f"{t}={n}" for t, n in sorted(writer.counts.items())) or "nothing"
+    log(f"recorded {counts}")
+    return 0
