@@ -10,7 +10,7 @@ INTERFACE_SOURCES := $(wildcard rf_msgs/msg/*.msg third_party/tf2_msgs/msg/*.msg
 	third_party/tf2_msgs/CMakeLists.txt
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup test lint demo bench clean
+.PHONY: setup test lint typecheck demo bench clean
 
 setup: $(STAMP)
 
@@ -21,7 +21,7 @@ $(VENV)/.interfaces: $(INTERFACE_SOURCES)
 	$(BIN)/python -m pip install -q --no-build-isolation $(INTERFACES)
 	touch $@
 
-$(STAMP): $(VENV)/.interfaces pyproject.toml
+$(STAMP): $(VENV)/.interfaces pyproject.toml setup.py
 	$(BIN)/python -m pip install -q -e ".[dev]"
 	touch $@
 
@@ -29,7 +29,10 @@ lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
-test: setup lint
+typecheck: setup
+	$(BIN)/mypy
+
+test: setup lint typecheck
 	$(BIN)/python -m pytest -q
 
 demo: setup
@@ -39,4 +42,4 @@ bench: setup
 	$(BIN)/python -m bench
 
 clean:
-	rm -rf $(VENV) build rf_msgs/build third_party/tf2_msgs/build
+	rm -rf $(VENV) .mypy_cache build rf_msgs/build third_party/tf2_msgs/build

@@ -4,8 +4,20 @@ import importlib
 import sys
 import time
 
-#: Benchmark modules under ``bench``, in report order; each has ``main() -> int``.
-MODULES: list[str] = ["sim", "csi", "bearings", "graph", "pipeline", "live"]
+#: Benchmark modules under ``bench``, in report order (real captures first); each has
+#: ``main() -> int``.
+MODULES: list[str] = [
+    "mutrack",
+    "sim",
+    "csi",
+    "bearings",
+    "graph",
+    "pipeline",
+    "live",
+    "uwb",
+    "uwb_cir",
+    "soak",
+]
 
 
 def main() -> int:

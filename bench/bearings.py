@@ -25,8 +25,9 @@ from processing_node.estimator import BearingEstimator
 from wais_ros.core.bags.io import read_messages
 from wais_ros.core.config import load_config, read_params_file
 from wais_ros.core.messages import aps_from_map, frame_from_wifi, odometry_from_msg
+from wais_ros.core.trajectory import PoseTrajectory
 from wais_ros.tools.cli.calibrate import calibrate_recording
-from wais_ros.tools.evaluation.bearings import PoseTrack, bearing_figures
+from wais_ros.tools.evaluation.bearings import bearing_figures
 from wais_ros.tools.sim import simulate
 
 SEED = 1
@@ -44,7 +45,7 @@ TARGET_PACKETS_PER_S = 20_000.0
 @dataclass
 class Recording:
     frames: list
-    truth: PoseTrack
+    truth: PoseTrajectory
     aps: list
     radio_pose: list[float]
     config: ProcessingConfig
@@ -66,7 +67,7 @@ def _load(bag: Path) -> Recording:
         stamps.setdefault(f.txmac, []).append(f.stamp_ns)
     return Recording(
         frames,
-        PoseTrack.of(poses),
+        PoseTrajectory.from_samples(poses),
         list(aps.values()),
         list(read_params_file(params, "wifi_graph_node")["radio_pose"]),
         load_config(ProcessingConfig, params, "processing_node"),
@@ -76,7 +77,7 @@ def _load(bag: Path) -> Recording:
 
 def _estimate(config: ProcessingConfig, frames: list) -> tuple[list, float]:
     """Bearings and the CPU seconds they took (frames fed in chunks, as ``add_batch``)."""
-    estimator = BearingEstimator(config, log=lambda _: None)
+    estimator = BearingEstimator(config)
     start = time.process_time()
     bearings = []
     for k in range(0, len(frames), CHUNK):
@@ -131,8 +132,8 @@ def main() -> int:
         rows = {
             "uncalibrated": _figures(office, office.config, office.frames),
             "calibrated (wais calibrate)": _figures(office, calibrated, office.frames),
-            "calibrated, min_confidence 0.8": _figures(
-                office, replace(calibrated, min_confidence=0.8), office.frames
+            "calibrated, every window": _figures(
+                office, replace(calibrated, min_confidence=0.0), office.frames
             ),
             "ideal radio (office-calibrated)": _figures(ideal, ideal.config, ideal.frames),
         }
@@ -210,7 +211,7 @@ def main() -> int:
         for _ in range(3):  # the best of three: other processes share this machine
             _, seconds = _estimate(calibrated, office.frames)
             best = max(best, len(office.frames) / seconds)
-        per_frame = BearingEstimator(calibrated, log=lambda _: None)
+        per_frame = BearingEstimator(calibrated)
         start = time.process_time()
         for f in subset:
             per_frame.add(f)

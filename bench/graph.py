@@ -92,7 +92,7 @@ def _rss_mb() -> float:
 
 def run(rec: Recording, bearings, config: GraphConfig):
     """Feed the graph as a live system would; returns (graph, real-time, memory MB/s)."""
-    graph = WifiGraph(config, log=lambda m: None)
+    graph = WifiGraph(config)
     realtime, k = [], 0
     quarter = len(rec.odom) // 4
     rss_at = None
@@ -194,7 +194,7 @@ def ap_start_far_off(rec: Recording, bearings, offset_m: float, tmp: Path) -> tu
     path = tmp / f"moved_{offset_m:.0f}.yaml"
     save_ap_map(path, moved, "map")
     config = dataclasses.replace(rec.config, ap_map_file=str(path))
-    graph = WifiGraph(config, log=lambda m: None)
+    graph = WifiGraph(config)
     k = 0
     for o in rec.odom:
         while k < len(bearings) and bearings[k].stamp_ns + BEARING_LATENCY_NS <= o.stamp_ns:

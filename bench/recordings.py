@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from wais_ros.core.config import write_params_with
-from wais_ros.tools.sim.scenario import recording_digest
+from wais_ros.tools.sim.scenario_files import recording_digest
 
 CACHE = Path(os.environ.get("WAIS_BENCH_CACHE", "/tmp/wais-bench"))
 WAIS = str(Path(sys.executable).parent / "wais")

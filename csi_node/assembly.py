@@ -1,7 +1,7 @@
 """Frame assembly: the (core, stream) packets of one received frame -> one :class:`CsiFrame`.
 
-A frame is the group of packets with the same transmitter MAC and sequence number (FACTS.md
-s.4). The radio sends them back to back, so a frame is closed when
+A frame is the group of packets with the same transmitter MAC and sequence number (docs/FACTS.md
+section 4). The radio sends them back to back, so a frame is closed when
 
 - it holds as many (core, stream) pairs as this transmitter's fullest frame so far (complete),
 - a packet of another sequence number, or a second packet of a pair it holds, arrives from the
@@ -10,8 +10,9 @@ s.4). The radio sends them back to back, so a frame is closed when
   the same frames as the live run).
 
 Frames closed with fewer pairs than the fullest one are published too, counted ``incomplete``.
-The CSI is the WiROS 4x4 layout (INTERFACE.md, FACTS.md s.3): ``(n_sub, 4 rx, 4 tx)``, zeros for
-pairs not received, stamped with the receive time of the frame's first packet.
+The CSI is the WiROS 4x4 layout (docs/INTERFACE.md, docs/FACTS.md section 3):
+``(n_sub, 4 rx, 4 tx)``, zeros for pairs not received, stamped with the receive time of the
+frame's first packet.
 """
 
 from collections.abc import Iterator
@@ -22,6 +23,7 @@ import numpy as np
 from csi_node.nexmon import PacketBatch
 from wais_ros.core.counters import Counters
 from wais_ros.core.measurements import CsiFrame
+from wais_ros.core.recent import RecentKeys
 
 N_RX = 4
 N_TX = 4
@@ -67,6 +69,7 @@ class FrameAssembler:
         rx_id: str = "",
         frame_id: str = "",
         frame_filter: FrameFilter | None = None,
+        max_transmitters: int = 4096,
     ) -> None:
         self.counters = counters
         self.timeout_ns = int(timeout_ns)
@@ -76,6 +79,9 @@ class FrameAssembler:
         self._pending: dict[bytes, _Pending] = {}
         self._fullest: dict[bytes, int] = {}
         self._ap_ids: dict[bytes, int] = {}
+        self._n_ap_ids = 0
+        #: bounds the per-transmitter dicts (``wais_ros.core.recent``); an open frame stays
+        self._recent: RecentKeys[bytes] = RecentKeys(max_transmitters)
         #: per transmitter: sequence number and pairs of the last frame closed
         self._closed: dict[bytes, tuple[int, set[tuple[int, int]]]] = {}
         self._msg_id = 0
@@ -85,9 +91,21 @@ class FrameAssembler:
         """A small id per transmitter, by first appearance (stable for a given input)."""
         ap_id = self._ap_ids.get(txmac)
         if ap_id is None:
-            ap_id = len(self._ap_ids) % 256
+            ap_id = self._n_ap_ids % 256
+            self._n_ap_ids += 1
             self._ap_ids[txmac] = ap_id
         return ap_id
+
+    def heard(self, txmac: bytes) -> None:
+        """Mark a transmitter whose frame just closed as heard; forget the state of the least
+        recently heard one beyond ``max_transmitters`` (one with a frame open comes back when
+        that frame closes, so the tables hold at most the recent and the open ones)."""
+        forget = self._recent.touch(txmac)
+        if forget is not None:
+            self._ap_ids.pop(forget, None)
+            self._fullest.pop(forget, None)
+            self._closed.pop(forget, None)
+            self.counters.count("transmitters_forgotten")
 
     def add(self, batch: PacketBatch) -> list[CsiFrame]:
         """Add decoded packets in arrival order; returns the frames they close, in order."""
@@ -211,6 +229,7 @@ class FrameAssembler:
         per frame (not one per batch), so frames a consumer has dropped hand their memory on.
         """
         self.counters.count("frames")
+        self.heard(txmac)
         msg_id = self._msg_id
         self._msg_id = (msg_id + 1) % (1 << 32)
         # positional (a third of the keyword call's cost): CsiFrame's field order, mcs = 0

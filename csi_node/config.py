@@ -2,11 +2,13 @@
 
 from dataclasses import dataclass
 
+from wais_ros.core import topics
 from wais_ros.core.config import param
+from wais_ros.core.counters import ReportingConfig
 
 
 @dataclass
-class CsiConfig:
+class CsiConfig(ReportingConfig):
     """Where CSI comes from and how frames are assembled."""
 
     source: str = param("udp", "CSI source: 'udp' (Nexmon UDP stream), 'pcap' or 'bag'")
@@ -18,7 +20,12 @@ class CsiConfig:
     chip: str = param("bcm4366c0", "radio chip: bcm4366c0, bcm43455c0, bcm4358 or bcm4339")
     rx_id: str = param("wais", "radio name written to Wifi.rx_id (compensation file prefix)")
     frame_id: str = param("wifi_radio", "frame of the radio, written to Wifi.header.frame_id")
-    mac_allowlist: list = param([], "only frames from these transmitter MACs (empty = all)", str)
-    channels: list = param([], "only frames on these centre channels (empty = all)", int)
+    mac_allowlist: list[str] = param(
+        [], "only frames from these transmitter MACs (empty = all)", str
+    )
+    channels: list[int] = param([], "only frames on these centre channels (empty = all)", int)
     frame_timeout: float = param(0.05, "seconds to wait for the rest of a frame's packets")
-    topic: str = param("/csi", "topic the frames are published on")
+    max_transmitters: int = param(
+        4096, "transmitters whose state is kept; the least recently heard beyond is forgotten"
+    )
+    topic: str = param(topics.CSI, "topic the frames are published on")

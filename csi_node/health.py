@@ -1,18 +1,10 @@
 """What the counters say about the radio, in words a user acts on (wrong chip, bandwidth, ...).
 
-The node publishes this on ``/diagnostics`` once a second; ``wais ingest`` prints it at the end.
+The node publishes this on ``/diagnostics`` once a second (its reporter's ``diagnose``);
+``wais ingest`` prints it at the end.
 """
 
-from enum import IntEnum
-
-
-class Level(IntEnum):
-    """The levels of ``diagnostic_msgs/DiagnosticStatus``."""
-
-    OK = 0
-    WARN = 1
-    ERROR = 2
-
+from wais_ros.core.counters import Level
 
 _HINTS = {
     "bad_magic": "packets without the Nexmon magic: is something else sending to this port?",
@@ -25,6 +17,8 @@ _HINTS = {
     "late_packet": "packets of frames already published: raise frame_timeout",
     "mac_not_allowed": "frames from transmitters outside mac_allowlist",
     "channel_not_allowed": "frames on channels outside channels",
+    "kernel_socket": "datagrams the kernel dropped, its socket buffer full: the node fell behind",
+    "publish_failed": "frames the middleware could not publish (a burst, a slow subscriber)",
 }
 
 

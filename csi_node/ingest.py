@@ -42,6 +42,8 @@ def check_config(config: CsiConfig) -> None:
         raise ConfigError(f"frame_timeout: must be positive, got {config.frame_timeout}")
     if config.rate < 0:
         raise ConfigError(f"rate: must be >= 0 (0 = as fast as possible), got {config.rate}")
+    if config.max_transmitters < 1:
+        raise ConfigError(f"max_transmitters: must be >= 1, got {config.max_transmitters}")
     if not 0 < config.port < 65536:
         raise ConfigError(f"port: {config.port} is not a UDP port")
     if config.source in ("pcap", "bag") and not config.path:
@@ -62,6 +64,7 @@ class CsiIngest:
             rx_id=config.rx_id,
             frame_id=config.frame_id,
             frame_filter=self.filter,
+            max_transmitters=config.max_transmitters,
         )
         self.lock = threading.Lock()
 
@@ -92,6 +95,7 @@ class CsiIngest:
                 self.counters.drop(reason)
                 return None
             frame.ap_id = self.assembler.ap_id(frame.txmac)
+            self.assembler.heard(frame.txmac)
             self.counters.count("frames")
             return frame
 

@@ -1,4 +1,4 @@
-"""Nexmon CSI UDP payloads -> complex CSI per (core, stream), decoded in batches (FACTS.md s.4).
+"""Nexmon CSI UDP payloads -> complex CSI per (core, stream), in batches (docs/FACTS.md s.4).
 
 One UDP payload is an 18-byte header and ``n_sub`` little-endian uint32 words of CSI for one
 (rx core, spatial stream) pair of one received frame. Two header layouts exist, both 18 bytes:
@@ -111,7 +111,7 @@ def _float_table(mantissa_bits: int, exponent_bits: int) -> np.ndarray:
     raw = np.arange(1 << exponent_bits)
     exponent = np.where(raw >= 1 << (exponent_bits - 1), raw - (1 << exponent_bits), raw)
     scale = np.ldexp(1.0, exponent + _REFERENCE_NBITS + (1 << (exponent_bits - 1)))
-    table = (signed[:, None] * scale[None, :]).reshape(-1)
+    table: np.ndarray = (signed[:, None] * scale[None, :]).reshape(-1)
     table.setflags(write=False)
     return table
 
@@ -153,7 +153,8 @@ class FloatUnpacker:
     def __call__(self, words: np.ndarray) -> np.ndarray:
         w = np.asarray(words, dtype=np.uint32)
         if w.ndim == 1:
-            return self(w[None])[0]
+            row: np.ndarray = self(w[None])[0]
+            return row
         n_rows, n_bins = w.shape
         size = n_rows * n_bins
         work, flat_index = _scratch_arrays(size)
@@ -320,7 +321,7 @@ class NexmonDecoder:
         """Rows with a Nexmon magic, this chip's id and a core/stream inside the 4x4 layout."""
         chip = rows["chip"]
         conf = rows["csiconf"]
-        keep = (rows["magic"] == RSSI_MAGIC) & (chip == self.chip.nexmon_id)
+        keep: np.ndarray = (rows["magic"] == RSSI_MAGIC) & (chip == self.chip.nexmon_id)
         keep &= (conf & self._out_of_range_bits) == 0
         if keep.all():
             return keep

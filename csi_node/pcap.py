@@ -3,7 +3,8 @@
 Classic pcap (either byte order, micro- or nanosecond stamps) and pcapng (section header,
 interface description, enhanced and simple packet blocks, per-interface ``if_tsresol``), with
 Ethernet, Linux cooked (SLL, SLL2) and raw IPv4 link types. A capture that is not one of these
-is a :class:`WaisError` at open; a damaged record later on ends the read with a counted drop.
+is a :class:`WaisError` at open; a damaged record later on is a counted drop, the read going on
+at the next record that is whole (a torn end: the read ends there).
 """
 
 import struct
@@ -39,6 +40,13 @@ _PCAPNG_SHB = 0x0A0D0D0A
 _PCAPNG_IDB = 1
 _PCAPNG_SPB = 3
 _PCAPNG_EPB = 6
+_PCAPNG_BLOCKS = (_PCAPNG_SHB, _PCAPNG_IDB, _PCAPNG_SPB, _PCAPNG_EPB)
+#: the snap length assumed when a pcap header gives 0, and how far from the last good record's
+#: time a record found by resynchronising may be
+_MAX_SNAPLEN = 262_144
+_RESYNC_WINDOW_S = 3600
+#: how far past a damaged pcapng block the next whole one is looked for
+_RESYNC_SPAN = 1 << 20
 
 
 class CapturedPacket(NamedTuple):
@@ -126,9 +134,9 @@ class PcapReader:
                     stamps[start : start + size], frames[start : start + size], self._linktype
                 )
             return
-        stamps: list[int] = []
+        stamps = []
         chunk: list[bytes] = []
-        linktype = None
+        linktype = -1  # none yet: compared only once chunk holds a frame
         for stamp, kind, frame in self._records():
             if chunk and (len(frame) != len(chunk[0]) or kind != linktype or len(chunk) >= size):
                 yield from self._cut(stamps, chunk, linktype)
@@ -196,31 +204,86 @@ class PcapReader:
     def _truncated(self) -> None:
         self.counters.drop("capture/truncated_record")
 
+    def _pcap_header(self, offset: int, snaplen: int) -> tuple[int, int, int] | None:
+        """``(sec, frac, included)`` of a pcap record header that can be one, else None."""
+        data = self.data
+        if offset + 16 > len(data):
+            return None
+        sec, frac, included, original = struct.unpack_from(self._endian + "IIII", data, offset)
+        if included > snaplen or offset + 16 + included > len(data):
+            return None
+        if frac >= 1_000_000_000 // self._ticks_ns or included > original:
+            return None
+        return sec, frac, included
+
+    def _pcap_resync(self, offset: int, last_sec: int, snaplen: int) -> int | None:
+        """The next offset after ``offset`` that starts a plausible record (near ``last_sec``)
+        followed by another one or by the end of the file; None if there is none."""
+        # A record whose length was damaged ends within one snap length of its start.
+        for candidate in range(offset + 1, min(len(self.data) - 15, offset + 17 + snaplen)):
+            header = self._pcap_header(candidate, snaplen)
+            if header is None or abs(header[0] - last_sec) > _RESYNC_WINDOW_S:
+                continue
+            end = candidate + 16 + header[2]
+            if end == len(self.data) or self._pcap_header(end, snaplen) is not None:
+                return candidate
+        return None
+
     def _pcap_records(self) -> Iterator[tuple[int, int, bytes]]:
-        data, endian, ticks = self.data, self._endian, self._ticks_ns
-        record = struct.Struct(endian + "IIII")
-        offset = 24
+        """Records in file order; a damaged header (a length past the snap length or the end
+        of the file) is skipped, the read going on at the next plausible record."""
+        data, ticks = self.data, self._ticks_ns
+        snaplen = struct.unpack_from(self._endian + "I", data, 16)[0] or _MAX_SNAPLEN
+        offset, last_sec = 24, None
         while offset < len(data):
-            if offset + 16 > len(data):
-                self._truncated()
-                return
-            sec, frac, included, _ = record.unpack_from(data, offset)
+            header = self._pcap_header(offset, snaplen)
+            if header is None:
+                resumed = None
+                if last_sec is not None:
+                    resumed = self._pcap_resync(offset, last_sec, snaplen)
+                if resumed is None:
+                    self._truncated()
+                    return
+                self.counters.drop("capture/corrupt_record")
+                offset = resumed
+                continue
+            last_sec, frac, included = header
             offset += 16
-            if offset + included > len(data):
-                self._truncated()
-                return
             yield (
-                sec * 1_000_000_000 + frac * ticks,
+                last_sec * 1_000_000_000 + frac * ticks,
                 self._linktype,
                 data[offset : offset + included],
             )
             offset += included
 
+    def _pcapng_block(self, offset: int, endian: str) -> int | None:
+        """The length of a block at ``offset`` that is whole (its trailing length repeats the
+        leading one), else None."""
+        data = self.data
+        if offset + 12 > len(data):
+            return None
+        length: int = struct.unpack_from(endian + "I", data, offset + 4)[0]
+        if length < 12 or length % 4 or offset + length > len(data):
+            return None
+        if struct.unpack_from(endian + "I", data, offset + length - 4)[0] != length:
+            return None
+        return length
+
+    def _pcapng_resync(self, offset: int, endian: str) -> int | None:
+        """The next 4-byte aligned offset, within ``_RESYNC_SPAN``, that starts a whole block of
+        a known type."""
+        end = min(len(self.data) - 11, offset + _RESYNC_SPAN)
+        for candidate in range(offset + 4, end, 4):
+            block_type = struct.unpack_from(endian + "I", self.data, candidate)[0]
+            if block_type in _PCAPNG_BLOCKS and self._pcapng_block(candidate, endian):
+                return candidate
+        return None
+
     def _pcapng_records(self) -> Iterator[tuple[int, int, bytes]]:
         data = self.data
         offset = 0
         endian = "<"
-        interfaces: list[tuple[int, int]] = []  # (linktype, ticks per second)
+        interfaces: list[tuple[int, int] | None] = []  # (linktype, ticks per second)
         while offset < len(data):
             if offset + 12 > len(data):
                 self._truncated()
@@ -230,19 +293,27 @@ class PcapReader:
                 bom = data[offset + 8 : offset + 12]
                 endian = "<" if bom == b"\x4d\x3c\x2b\x1a" else ">"
                 interfaces = []
-            length = struct.unpack_from(endian + "I", data, offset + 4)[0]
-            if length < 12 or length % 4 or offset + length > len(data):
-                self._truncated()
-                return
+            length = self._pcapng_block(offset, endian)
+            if length is None:
+                resumed = self._pcapng_resync(offset, endian) if offset else None
+                if resumed is None:
+                    self._truncated()
+                    return
+                self.counters.drop("capture/corrupt_block")
+                offset = resumed
+                continue
             body = data[offset + 8 : offset + length - 4]
             offset += length
             if block_type == _PCAPNG_IDB:
                 interfaces.append(self._interface(body, endian))
             elif block_type == _PCAPNG_EPB and len(body) >= 20:
                 iface, high, low, included, _ = struct.unpack_from(endian + "IIIII", body)
-                if iface >= len(interfaces) or 20 + included > len(body):
-                    self._truncated()
-                    return
+                if iface >= len(interfaces) or interfaces[iface] is None:
+                    self.counters.drop("capture/unknown_interface")
+                    continue
+                if 20 + included > len(body):
+                    self.counters.drop("capture/corrupt_block")
+                    continue
                 linktype, per_second = interfaces[iface]
                 ticks = (high << 32) | low
                 yield ticks * 1_000_000_000 // per_second, linktype, body[20 : 20 + included]
@@ -250,7 +321,12 @@ class PcapReader:
                 # Simple packets carry no time stamp: they cannot be replayed on time.
                 self.counters.drop("capture/no_timestamp")
 
-    def _interface(self, body: bytes, endian: str) -> tuple[int, int]:
+    def _interface(self, body: bytes, endian: str) -> tuple[int, int] | None:
+        """``(linktype, ticks per second)`` of an interface block; None (counted) if it is too
+        short to say, so that the packets on it are dropped and the others kept."""
+        if len(body) < 8:
+            self.counters.drop("capture/empty_interface_block")
+            return None
         linktype = struct.unpack_from(endian + "H", body)[0]
         self._check_linktype(linktype)
         per_second = 1_000_000

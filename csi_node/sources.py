@@ -7,6 +7,7 @@ wall clock (``rate`` 0: as fast as possible), or, under ``use_sim_time``, when t
 (``/clock``, e.g. from ``wais replay`` of the same session) passes their recorded stamp.
 """
 
+import os
 import select
 import socket
 import threading
@@ -22,6 +23,7 @@ from wais_ros.core.errors import WaisError
 from wais_ros.core.measurements import CsiFrame
 from wais_ros.core.messages import frame_from_wifi
 from wais_ros.core.time import NS_PER_S, s_to_ns
+from wais_ros.core.topics import Root
 
 Emit = Callable[[list[CsiFrame]], None]
 Clock = Callable[[], int]
@@ -33,6 +35,8 @@ DECODE_ROWS = 256
 #: how long the UDP source sleeps while no frame is waiting for packets (bounds how late a stop
 #: is noticed); while one is waiting it wakes every frame_timeout / 2 to close it on time
 IDLE_WAIT_S = 0.5
+#: the kernel's UDP socket tables (columns: ... inode ref pointer drops)
+UDP_TABLES = ("/proc/net/udp", "/proc/net/udp6")
 
 
 class Pacer:
@@ -108,6 +112,20 @@ def _replay(
     return last
 
 
+def udp_socket_drops(inode: int, tables: tuple[str, ...] = UDP_TABLES) -> int | None:
+    """The ``drops`` column of the socket with ``inode`` in ``/proc/net/udp`` (Linux)."""
+    for table in tables:
+        try:
+            lines = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            fields = line.split()
+            if len(fields) > 12 and fields[9] == str(inode):
+                return int(fields[12])
+    return None
+
+
 class UdpSource:
     """Nexmon's UDP stream; each packet stamped on ``now_ns`` (the ROS clock) as it is read."""
 
@@ -127,11 +145,18 @@ class UdpSource:
                 f"bind_address/port: cannot listen on {config.bind_address}:{config.port}: {reason}"
             ) from None
         self.sock.setblocking(False)
+        self.inode = os.fstat(self.sock.fileno()).st_ino
+
+    def kernel_drops(self) -> int | None:
+        """Datagrams the kernel dropped on this socket (receive buffer full: the reader fell
+        behind), from the ``drops`` column of ``/proc/net/udp``; None where that is not known."""
+        return udp_socket_drops(self.inode)
 
     @property
     def address(self) -> tuple[str, int]:
         """The bound address (the real port when ``port`` was 0)."""
-        return self.sock.getsockname()
+        address: tuple[str, int] = self.sock.getsockname()
+        return address
 
     def _drain(self) -> tuple[list[int], list[bytes]]:
         stamps: list[int] = []
@@ -212,8 +237,8 @@ def wifi_topics(path: str | Path) -> list[str]:
     from wais_ros.core.bags.io import topics_of  # rosbags (~13 MB) only for the bag source
 
     topics = topics_of(path)
-    if topics.get("/csi") == WIFI:
-        return ["/csi"]
+    if topics.get(Root.CSI) == WIFI:
+        return [Root.CSI]
     wifi = sorted(t for t, kind in topics.items() if kind == WIFI)
     if not wifi:
         present = ", ".join(sorted(topics)) or "none"

@@ -34,7 +34,7 @@ class BearingAlgorithm:
         self.positions = positions
         self.search = search
 
-    def features(self, csi: np.ndarray, band: Band) -> Sequence[Any]:
+    def features(self, csi: np.ndarray, band: Band) -> np.ndarray | Sequence[Any]:
         raise NotImplementedError
 
     def bearing(self, features: list[Any], band: Band) -> Arrival:

@@ -64,7 +64,7 @@ def aliased_bearings(
 
     Bearings whose steering vectors agree up to a common phase (normalised correlation above
     0.999) yet lie more than ``min_separation_deg`` apart alias: the array is too sparse for
-    this frequency (a square of side lambda/2 along its axes, FACTS.md section 3).
+    this frequency (a square of side lambda/2 along its axes, docs/FACTS.md section 3).
     """
     a = steering_vector(positions, thetas, freq_hz)
     corr = np.abs(a.conj() @ a.T) / positions.shape[0]

@@ -19,7 +19,6 @@ The paper's robot drives a calibration path around a transmitter at a known posi
 solver with one bearing for every packet.
 """
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,7 +28,7 @@ from scipy.sparse.linalg import svds
 from processing_node.band import Band
 from processing_node.config import ProcessingConfig
 from processing_node.csi_math import remove_common_delay
-from processing_node.preprocessing import FramePreparer
+from processing_node.preprocessing import FramePreparer, check_rx_chains
 from processing_node.quirks import check_chip_quirks
 from wais_ros.core.array_geometry import antenna_positions, steering_vector
 from wais_ros.core.counters import Counters
@@ -72,7 +71,7 @@ class _Accumulator:
 class PhaseCalibrator:
     """Collects packets with their true bearing; :meth:`solve` gives the compensation."""
 
-    def __init__(self, config: ProcessingConfig, log: Callable[[str], None] = print) -> None:
+    def __init__(self, config: ProcessingConfig) -> None:
         try:
             self.positions = antenna_positions(config.rx_position)
         except ValueError as exc:
@@ -81,7 +80,13 @@ class PhaseCalibrator:
         self.rssi_threshold = config.rssi_threshold
         self.counters = Counters("calibration")
         self.preparer = FramePreparer(
-            self.positions.shape[0], config.chip_quirks, {}, "", config.dead_antenna_db, log, False
+            self.positions.shape[0],
+            config.chip_quirks,
+            {},
+            "",
+            config.dead_antenna_db,
+            False,
+            check_rx_chains(config.rx_chains, self.positions.shape[0]),
         )
         self._acc: dict[tuple[str, int, int], _Accumulator] = {}
 
@@ -138,6 +143,7 @@ class PhaseCalibrator:
         return results
 
     def _solve_one(self, rx_id: str, chan: int, bw: int, acc: _Accumulator) -> CalibrationResult:
+        assert acc.power is not None and acc.cross is not None, "solved only with packets"
         n_sub, n_rx = acc.power.shape
         rows = np.array(acc.rows, dtype=np.complex128)
         if rows.shape[0] >= 2:

@@ -1,4 +1,4 @@
-"""Phase compensation files in the WiROS format (FACTS.md section 3).
+"""Phase compensation files in the WiROS format (docs/FACTS.md section 3).
 
 A file ``{rx_id}-{chan}.npy`` holds unit-magnitude complex phasors of shape
 ``(n_used_sub, n_rx, 1)``, multiplied into the CSI of that radio and channel (the WAIS paper,
@@ -49,7 +49,8 @@ def load_compensation(path: Path, n_rx: int) -> np.ndarray:
     magnitude = np.abs(data)
     if not np.all(np.isfinite(data)) or np.any(np.abs(magnitude - 1.0) > _UNIT_TOLERANCE):
         raise ConfigError(f"compensation file {path} must hold finite unit-magnitude phasors")
-    return data / magnitude
+    phasors: np.ndarray = data / magnitude
+    return phasors
 
 
 def load_compensation_dir(folder: str, n_rx: int) -> dict[tuple[str, int], np.ndarray]:

@@ -15,18 +15,20 @@ def packet_covariances(csi: np.ndarray) -> np.ndarray:
     flat = csi.transpose(0, 1, 3, 2).reshape(n_packets, -1, n_rx)
     cov = flat.transpose(0, 2, 1) @ flat.conj()
     trace = np.trace(cov, axis1=1, axis2=2).real
-    return cov / np.where(trace > 0.0, trace, 1.0)[:, None, None]
+    unit: np.ndarray = cov / np.where(trace > 0.0, trace, 1.0)[:, None, None]
+    return unit
 
 
 def packet_covariance(csi: np.ndarray) -> np.ndarray:
     """:func:`packet_covariances` of one packet ``(n_sub, n_rx, n_tx)``."""
-    return packet_covariances(csi[None])[0]
+    cov: np.ndarray = packet_covariances(csi[None])[0]
+    return cov
 
 
 def principal_vector(cov: np.ndarray) -> tuple[np.ndarray, float]:
     """The eigenvector of the largest eigenvalue of a Hermitian matrix, and that eigenvalue's
     share of the trace (the Hermitian solver sorts ascending; WiROS's unsorted ``eig`` could
-    return another eigenvector, FACTS.md section 3)."""
+    return another eigenvector, docs/FACTS.md section 3)."""
     values, vectors = np.linalg.eigh(cov)
     total = float(values.sum())
     share = float(values[-1] / total) if total > 0.0 else 0.0

@@ -4,7 +4,8 @@ One object serves the node and the offline runner: ``add(frame)`` returns the be
 frame made ready, decided from the frame stamps alone, so online and offline agree.
 """
 
-from collections.abc import Callable
+import logging
+from typing import Any
 
 import numpy as np
 
@@ -14,7 +15,7 @@ from processing_node.config import ProcessingConfig
 from processing_node.fft2d import Fft2d
 from processing_node.music import Music
 from processing_node.pcab import Pcab
-from processing_node.preprocessing import FramePreparer
+from processing_node.preprocessing import FramePreparer, Route, check_rx_chains
 from processing_node.quirks import check_chip_quirks
 from processing_node.search import search_for_array
 from processing_node.spotfi import SpotFi
@@ -23,7 +24,12 @@ from wais_ros.core.array_geometry import antenna_positions
 from wais_ros.core.counters import Counters
 from wais_ros.core.errors import ConfigError
 from wais_ros.core.measurements import BearingMeasurement, CsiFrame, elevation_tangent
+from wais_ros.core.recent import RecentKeys
 from wais_ros.core.time import s_to_ns
+
+logger = logging.getLogger(__name__)
+#: a frame this much (ns) older than its AP's last is a jump back in time, not a late frame
+TIME_JUMP_NS = 5 * 10**9
 
 ALGORITHMS = {cls.name: cls for cls in (Pcab, Fft2d, Music, SpotFi)}
 #: frames prepared together at most (large batches fall out of the CPU caches)
@@ -32,6 +38,10 @@ CHUNK = 64
 #: of confidence >= 0.8) elevation errors are 0.3x what the azimuth's std predicts, so scaled
 #: they are as conservative as the azimuth's (median |error| / sigma ~0.3 for both)
 ELEVATION_SIGMA_RATIO = 0.3
+#: a prepared frame: its packet feature (the algorithm's), its route and its transmit streams
+Prepared = tuple[Any, Route, int]
+#: a window due for a bearing: the bearing to fill in, its packets' features, their band
+Ready = tuple[BearingMeasurement, list[Any], Band]
 
 
 def _positions(config: ProcessingConfig) -> np.ndarray:
@@ -46,6 +56,8 @@ def _check_numbers(config: ProcessingConfig) -> None:
         raise ConfigError("window_s and hop_s must be positive seconds")
     if not (1 <= config.min_packets <= config.max_packets):
         raise ConfigError("need 1 <= min_packets <= max_packets")
+    if config.max_transmitters < 1:
+        raise ConfigError("parameter 'max_transmitters' must be >= 1")
     if not (0.0 < config.sigma_min_deg <= config.sigma_max_deg):
         raise ConfigError("need 0 < sigma_min_deg <= sigma_max_deg")
     if not 0.0 <= config.min_confidence <= 1.0:
@@ -65,9 +77,8 @@ def elevation_sigma(aoa_sigma: float, elevation: float) -> float:
 class BearingEstimator:
     """CSI frames in, :class:`BearingMeasurement` out (see the module docstring)."""
 
-    def __init__(self, config: ProcessingConfig, log: Callable[[str], None] = print) -> None:
+    def __init__(self, config: ProcessingConfig) -> None:
         self.config = config
-        self.log = log
         self.positions = _positions(config)
         if config.algo not in ALGORITHMS:
             raise ConfigError(
@@ -93,11 +104,13 @@ class BearingEstimator:
             compensation,
             config.compensation_dir,
             config.dead_antenna_db,
-            log,
+            rx_chains=check_rx_chains(config.rx_chains, self.positions.shape[0]),
         )
         self._windows: dict[bytes, ApWindow] = {}
+        self._recent: RecentKeys[bytes] = RecentKeys(config.max_transmitters)
+        self._jump_said = False
         self._band_usable: dict[tuple[int, int], bool] = {}
-        self._shape_refusals: dict[tuple, str | None] = {}
+        self._shape_refusals: dict[tuple[int, int, tuple[int, ...]], str | None] = {}
         self._sigma = (
             float(np.radians(config.sigma_min_deg)),
             float(np.radians(config.sigma_max_deg)),
@@ -118,8 +131,8 @@ class BearingEstimator:
         if usable is None:
             pair = aliased_bearings(self.positions, band.centre_hz, self.search.coarse)
             usable = pair is None
-            if not usable:
-                self.log(
+            if pair is not None:
+                logger.warning(
                     f"channel {band.chan} ({band.bw} MHz): rx_position cannot tell bearing "
                     f"{np.degrees(pair[0]):.0f} from {np.degrees(pair[1]):.0f} deg (antennas too "
                     "far apart for this wavelength); its frames are dropped"
@@ -128,6 +141,10 @@ class BearingEstimator:
         return usable
 
     def _window(self, txmac: bytes) -> ApWindow:
+        forget = self._recent.touch(txmac)
+        if forget is not None:  # bounded memory whatever MACs the air brings
+            del self._windows[forget]
+            self.counters.count("transmitters_forgotten")
         window = self._windows.get(txmac)
         if window is None:
             c = self.config
@@ -138,8 +155,8 @@ class BearingEstimator:
     def sigma_of(self, confidence: float) -> float:
         """Suggested std (radians) of a bearing: linear from sigma_min at confidence 1 to
         sigma_max when no path dominates (every eigenvalue equal, confidence 1 / n_rx)."""
-        n_rx = self.positions.shape[0]
-        spread = min(max((1.0 - confidence) / (1.0 - 1.0 / n_rx), 0.0), 1.0)
+        n_rx: int = self.positions.shape[0]
+        spread: float = min(max((1.0 - confidence) / (1.0 - 1.0 / n_rx), 0.0), 1.0)
         return self._sigma[0] + (self._sigma[1] - self._sigma[0]) * spread
 
     def add(self, frame: CsiFrame) -> list[BearingMeasurement]:
@@ -150,8 +167,8 @@ class BearingEstimator:
         """Take frames in stamp order; the same bearings as :meth:`add` one by one, for less
         CPU (the numeric work of frames of one radio, channel and shape is done at once)."""
         refusals = [self._static_refusal(f) for f in frames]
-        prepared: list = [None] * len(frames)
-        groups: dict[tuple, list[int]] = {}
+        prepared: list[Prepared | None] = [None] * len(frames)
+        groups: dict[tuple[str, int, int, tuple[int, ...]], list[int]] = {}
         for i, frame in enumerate(frames):
             if refusals[i] is None:
                 key = (frame.rx_id, frame.chan, frame.bw, frame.csi.shape)
@@ -159,7 +176,7 @@ class BearingEstimator:
         for members in groups.values():
             for k in range(0, len(members), CHUNK):
                 self._prepare_chunk(frames, members[k : k + CHUNK], refusals, prepared)
-        ready: list[tuple[BearingMeasurement, list, Band]] = []
+        ready: list[Ready] = []
         for frame, refusal, item in zip(frames, refusals, prepared, strict=True):
             emitted = self._accept(frame, refusal, item)
             if emitted is not None:
@@ -173,7 +190,11 @@ class BearingEstimator:
         return out
 
     def _prepare_chunk(
-        self, frames: list[CsiFrame], members: list[int], refusals: list, prepared: list
+        self,
+        frames: list[CsiFrame],
+        members: list[int],
+        refusals: list[str | None],
+        prepared: list[Prepared | None],
     ) -> None:
         """Clean CSI and per-packet features of frames of one route, in place by index."""
         route = self.preparer.route(frames[members[0]])
@@ -184,7 +205,7 @@ class BearingEstimator:
             refusals[i] = batch.refusals[j]
             prepared[i] = (features[j], route, n_streams[j])
 
-    def _solve(self, ready: list[tuple[BearingMeasurement, list, Band]]) -> None:
+    def _solve(self, ready: list[Ready]) -> None:
         """Fill in aoa, confidence and sigma of the bearings a batch made ready, one call to
         the algorithm per band."""
         by_band: dict[Band, list[int]] = {}
@@ -215,14 +236,26 @@ class BearingEstimator:
             return refusal
 
     def _accept(
-        self, frame: CsiFrame, refusal: str | None, prepared: tuple | None
-    ) -> tuple[BearingMeasurement, list, Band] | None:
+        self, frame: CsiFrame, refusal: str | None, prepared: Prepared | None
+    ) -> Ready | None:
         """The per-AP, stamp-ordered part of :meth:`add`: checks, window, and when the window
         is due, a bearing to solve (with its window's features and band)."""
         self.counters.count("frames")
         window = self._windows.get(frame.txmac)
         last = None if window is None else window.last_stamp_ns
-        if last is not None and frame.stamp_ns < last:
+        if last is not None and frame.stamp_ns < last - TIME_JUMP_NS:
+            # a jump back in time (a replay looping, a clock reset): this AP starts afresh
+            assert window is not None
+            del self._windows[frame.txmac]
+            self.counters.count("windows_restarted_on_time_jump")
+            if not self._jump_said:
+                self._jump_said = True
+                logger.warning(
+                    f"CSI stamps jumped back {(last - frame.stamp_ns) / 1e9:.1f} s (a replay "
+                    "looping, a clock reset?): the APs' windows start again (said once; "
+                    "counted as windows_restarted_on_time_jump)"
+                )
+        elif last is not None and frame.stamp_ns < last:
             self.counters.drop("stamp_backwards")
             return None
         if refusal == "below_rssi_threshold":
@@ -231,6 +264,7 @@ class BearingEstimator:
         if refusal is not None:
             self.counters.drop(refusal)
             return None
+        assert prepared is not None, "a frame without a refusal was prepared"
         packet_feature, route, n_tx = prepared
         window = self._window(frame.txmac)
         key = (frame.rx_id, frame.chan, frame.bw)

@@ -47,7 +47,8 @@ class Fft2d(BearingAlgorithm):
 
         def at_peak_delay(index: np.ndarray) -> np.ndarray:
             beam = csi @ self.table.fine(freq)[index[0]].conj().T  # (P, n_sub, n_fine)
-            return (np.abs(np.einsum("pst,s->pt", beam, focus)) ** 2).sum(axis=0)[None]
+            power: np.ndarray = (np.abs(np.einsum("pst,s->pt", beam, focus)) ** 2).sum(axis=0)
+            return power[None]
 
         theta = float(self.search.best(profile[tau_bin][None], at_peak_delay)[0])
         cov = packet_covariances(np.stack(features).transpose(0, 2, 3, 1)).sum(axis=0)

@@ -43,7 +43,8 @@ class Music(BearingAlgorithm):
         freq = band.centre_hz
 
         def pseudo_spectrum(a: np.ndarray) -> np.ndarray:
-            return 1.0 / (np.sum(np.abs(a.conj() @ noise) ** 2, axis=-1) + 1e-12)
+            spectrum: np.ndarray = 1.0 / (np.sum(np.abs(a.conj() @ noise) ** 2, axis=-1) + 1e-12)
+            return spectrum
 
         theta = self.search.best(
             pseudo_spectrum(self.table.coarse(freq))[None],

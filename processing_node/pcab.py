@@ -64,7 +64,8 @@ class SteeringTable:
 
 
 def _power(values: np.ndarray) -> np.ndarray:
-    return values.real**2 + values.imag**2
+    power: np.ndarray = values.real**2 + values.imag**2
+    return power
 
 
 def best_matches(vectors: np.ndarray, table: SteeringTable, freq_hz: float) -> np.ndarray:
@@ -95,7 +96,8 @@ def best_elevations(
     curvature = left - 2.0 * mid + right  # negative at a peak
     shift = np.divide(0.5 * (left - right), curvature, out=np.zeros_like(mid), where=curvature < 0)
     refined = u[best[:, 0]] + np.clip(shift, -1.0, 1.0) * (u[1] - u[0])
-    return np.arccos(np.clip(refined, 0.0, 1.0))
+    elevation: np.ndarray = np.arccos(np.clip(refined, 0.0, 1.0))
+    return elevation
 
 
 class Pcab(BearingAlgorithm):

@@ -9,7 +9,7 @@ sums. The numeric work is done for a batch of frames of one radio, channel and s
 (numpy per call costs microseconds; per packet that is the whole budget).
 """
 
-from collections.abc import Callable
+import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,8 +17,25 @@ import numpy as np
 from processing_node.band import Band, band_of
 from processing_node.compensation import compensation_path
 from processing_node.quirks import quirk_bins, quirk_factors
+from wais_ros.core.errors import ConfigError
 from wais_ros.core.measurements import CsiFrame
 from wais_ros.core.subcarriers import supported_bandwidths
+
+logger = logging.getLogger(__name__)
+
+
+def check_rx_chains(rx_chains: list[int], n_rx: int) -> tuple[int, ...]:
+    """``rx_chains`` as a tuple if it names ``n_rx`` distinct CSI rows (or none), else a
+    ConfigError: a radio whose cores have a gap (0, 1, 3) or whose cores are not in the order
+    of the antennas along the array says so here."""
+    if not rx_chains:
+        return ()
+    if len(rx_chains) != n_rx or len(set(rx_chains)) != n_rx or min(rx_chains) < 0:
+        raise ConfigError(
+            f"parameter 'rx_chains' must list {n_rx} distinct CSI rows (one per antenna of "
+            f"rx_position), got {list(rx_chains)}"
+        )
+    return tuple(rx_chains)
 
 
 @dataclass
@@ -57,23 +74,24 @@ class FramePreparer:
         compensation: dict[tuple[str, int], np.ndarray],
         compensation_dir: str,
         dead_antenna_db: float,
-        log: Callable[[str], None],
         warn_uncalibrated: bool = True,
+        rx_chains: tuple[int, ...] = (),
     ) -> None:
         self.n_rx = n_rx
+        #: CSI rows that are the antennas, in antenna order (empty: rows 0 .. n_rx - 1)
+        self.rx_chains = list(rx_chains)
         self.chip_quirks = chip_quirks
         self.compensation = compensation
         self.compensation_dir = compensation_dir
         self.dead_ratio = 10.0 ** (dead_antenna_db / 10.0)
-        self.log = log
         self.warn_uncalibrated = warn_uncalibrated
         self._routes: dict[tuple[str, int, int], Route] = {}
-        self._warned: set = set()
+        self._warned: set[object] = set()
 
     def warn_once(self, key: object, message: str) -> None:
         if key not in self._warned:
             self._warned.add(key)
-            self.log(message)
+            logger.warning(message)
 
     def check(self, frame: CsiFrame) -> str | None:
         """Why the frame's sizes make it unusable, or None (no numeric work)."""
@@ -85,7 +103,15 @@ class FramePreparer:
         csi = frame.csi
         if csi.ndim != 3 or csi.shape[0] != band_of(frame.chan, frame.bw).n_raw:
             return "n_sub_mismatch"
-        if csi.shape[1] != self.n_rx:
+        if self.rx_chains:
+            if csi.shape[1] <= max(self.rx_chains):
+                self.warn_once(
+                    ("rows", csi.shape[1]),
+                    f"frames with {csi.shape[1]} receive chains are dropped: rx_chains reads "
+                    f"row {max(self.rx_chains)}",
+                )
+                return "antenna_count_mismatch"
+        elif csi.shape[1] != self.n_rx:
             self.warn_once(
                 ("rows", csi.shape[1]),
                 f"frames with {csi.shape[1]} receive chains are dropped: rx_position lists "
@@ -115,10 +141,10 @@ class FramePreparer:
                 else "compensation_dir is empty"
             )
             if self.warn_uncalibrated:
-                self.log(f"{source}: bearings of {where} are UNCALIBRATED (calibrated=false)")
+                logger.warning(f"{source}: bearings of {where} are UNCALIBRATED (calibrated=false)")
             return Route(band, bins, None if np.all(quirks == 1.0) else quirks, calibrated=False)
         if phasors.shape[0] != band.bins.size:
-            self.log(
+            logger.warning(
                 f"compensation for {where} has {phasors.shape[0]} subcarriers but its "
                 f"{band.bw} MHz frames use {band.bins.size}: those frames are dropped"
             )
@@ -128,6 +154,8 @@ class FramePreparer:
     def prepare(self, route: Route, raw: np.ndarray) -> PreparedBatch:
         """Clean CSI of frames of one route stacked as ``(F, n_raw, n_rx, n_tx)``."""
         x = np.take(raw, route.bins, axis=1)
+        if self.rx_chains:
+            x = np.ascontiguousarray(x[:, :, self.rx_chains, :])
         if route.multiplier is not None:
             x = x * route.multiplier
         parts = x.view(np.float64)  # x is contiguous: (F, n_used, n_rx, 2 n_tx) real parts

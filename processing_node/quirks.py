@@ -1,4 +1,4 @@
-"""Empirical per-chip CSI corrections WiROS applies before use (FACTS.md section 3).
+"""Empirical per-chip CSI corrections WiROS applies before use (docs/FACTS.md section 3).
 
 The bcm4366c0 reports the lowest 64 raw bins of an 80 MHz frame negated and of a 40 MHz frame
 multiplied by j; WiROS undoes this with ``csi[:64] *= -1`` and ``csi[:64] *= -1j``, and at

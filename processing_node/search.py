@@ -2,7 +2,7 @@
 
 The search covers ``[low, high]`` (radians): the full circle for a square array, the paper's
 -160..160 deg for a robot whose body shadows the rear, and a half plane for a ULA, which cannot
-tell a bearing from its mirror about the array axis (FACTS.md section 3).
+tell a bearing from its mirror about the array axis (docs/FACTS.md section 3).
 """
 
 from collections.abc import Callable
@@ -43,7 +43,8 @@ class BearingSearch:
         """
         index = np.argmax(coarse_scores, axis=1)
         best = np.argmax(fine_scores(index), axis=1)
-        return wrap_angle(self.fine[index, best])
+        fine: np.ndarray = self.fine[index, best]
+        return wrap_angle(fine)
 
 
 def search_for_array(

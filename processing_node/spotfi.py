@@ -35,6 +35,9 @@ MAX_PATHS = 6
 CLUSTER_DISTANCE = 0.25
 TAU_SCALE_S = 50e-9
 
+#: one packet's pseudo-spectrum peaks ``(theta, tau)`` and its spatial covariance
+PacketFeature = tuple[list[tuple[float, float]], np.ndarray]
+
 
 @cache
 def uniform_comb(subcarriers: tuple[int, ...]) -> tuple[np.ndarray, int]:
@@ -77,12 +80,12 @@ class SpotFi(BearingAlgorithm):
             self._steering[key] = (angle, delay)
         return self._steering[key]
 
-    def features(self, csi: np.ndarray, band: Band) -> list:
+    def features(self, csi: np.ndarray, band: Band) -> list[PacketFeature]:
         """Per packet of ``(F, n_sub, n_rx, n_tx)``, once: its pseudo-spectrum peaks
         ``(theta, tau)`` and its covariance."""
         return [self._packet(packet, band) for packet in csi]
 
-    def _packet(self, csi: np.ndarray, band: Band) -> tuple[list, np.ndarray]:
+    def _packet(self, csi: np.ndarray, band: Band) -> PacketFeature:
         comb, step = uniform_comb(tuple(int(k) for k in band.subcarriers))
         clean = remove_common_delay(csi, band.subcarriers)[comb]  # (n_comb, n_rx, n_tx)
         n_comb, n_rx, n_tx = clean.shape
@@ -103,7 +106,7 @@ class SpotFi(BearingAlgorithm):
         peaks = _peaks(spectrum, self.search.coarse, self.taus, self.search.full_circle)
         return peaks, packet_covariance(csi)
 
-    def bearing(self, features: list, band: Band) -> Arrival:
+    def bearing(self, features: list[PacketFeature], band: Band) -> Arrival:
         peaks = np.array([p for packet_peaks, _ in features for p in packet_peaks])
         share = principal_vector(np.sum([cov for _, cov in features], axis=0))[1]
         return Arrival(_direct_path(peaks, len(features)), share)

@@ -29,10 +29,10 @@ class ApWindow:
         self.packets: deque[Packet] = deque(maxlen=max_packets)
         self.last_stamp_ns: int | None = None
         self.next_emit_ns: int | None = None
-        self.key: tuple | None = None
+        self.key: tuple[str, int, int] | None = None
         self.n_bearings = 0
 
-    def reset(self, key: tuple) -> None:
+    def reset(self, key: tuple[str, int, int]) -> None:
         """Start afresh (a new channel, bandwidth or calibration state)."""
         self.packets.clear()
         self.next_emit_ns = None

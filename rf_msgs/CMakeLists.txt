@@ -18,6 +18,10 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AccessPointEstimate.msg"
   "msg/AccessPointMap.msg"
   "msg/BearingQuality.msg"
+  "msg/UwbCir.msg"
+  "msg/UwbRange.msg"
+  "msg/Wall.msg"
+  "msg/WallMap.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

@@ -1,7 +1,7 @@
 """Test-session setup: keep DDS on this machine and on a domain of its own.
 
 Set before anything imports rclpy, and inherited by every process a test starts
-(FACTS.md section 1: LOCALHOST discovery and a random ROS_DOMAIN_ID per run).
+(docs/FACTS.md section 1: LOCALHOST discovery and a random ROS_DOMAIN_ID per run).
 """
 
 import os

@@ -26,6 +26,15 @@ def rf_msgs_samples(store: Typestore, header_type: str = "std_msgs/msg/Header") 
         covariance=np.arange(9, dtype=np.float64) / 10.0,
         n_bearings=321,
     )
+    wall = t["rf_msgs/msg/Wall"](
+        id="w1",
+        a=0.6,
+        b=-0.8,
+        c=2.5,
+        start=t["geometry_msgs/msg/Point"](x=1.0, y=4.0, z=0.0),
+        end=t["geometry_msgs/msg/Point"](x=5.0, y=7.0, z=0.0),
+        sigma=0.04,
+    )
     return {
         "rf_msgs/msg/Wifi": t["rf_msgs/msg/Wifi"](
             header=header(1),
@@ -38,7 +47,7 @@ def rf_msgs_samples(store: Typestore, header_type: str = "std_msgs/msg/Header") 
             bw=80,
             mcs=7,
             rssi=-47,
-            fc=5210,
+            fc=0x88,
             seq_num=65535,
             csi_real=rng.standard_normal(n),
             csi_imag=rng.standard_normal(n),
@@ -73,4 +82,25 @@ def rf_msgs_samples(store: Typestore, header_type: str = "std_msgs/msg/Header") 
             elevation=0.41,
             elevation_sigma=0.03,
         ),
+        "rf_msgs/msg/UwbCir": t["rf_msgs/msg/UwbCir"](
+            header=header(7),
+            anchor_id="A1",
+            tag_id="T0",
+            sample_period=1.0 / (2.0 * 499.2e6),
+            first_path_index=745.3125,
+            cir_real=rng.standard_normal(1016),
+            cir_imag=rng.standard_normal(1016),
+        ),
+        "rf_msgs/msg/UwbRange": t["rf_msgs/msg/UwbRange"](
+            header=header(8),
+            anchor_id="A1",
+            tag_id="T0",
+            range=2.693148,
+            range_sigma=0.05,
+            anchor_position=t["geometry_msgs/msg/Point"](x=7.76, y=8.1, z=1.2),
+            reflection_excess=np.array([0.9, 2.1]),
+            reflection_power=np.array([-3.5, -11.0]),
+        ),
+        "rf_msgs/msg/Wall": wall,
+        "rf_msgs/msg/WallMap": t["rf_msgs/msg/WallMap"](header=header(9), walls=[wall, wall]),
     }

@@ -7,13 +7,19 @@ import yaml
 
 from csi_node.config import CsiConfig
 from processing_node.config import ProcessingConfig
+from uwb_node.config import UwbConfig
 from wais_ros.core.config import config_from_mapping, load_config, parameter_specs, read_params_file
 from wais_ros.core.errors import ConfigError
 from wifi_graph_node.config import GraphConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_PARAMS = ROOT / "config" / "wais.yaml"
-NODES = {"csi_node": CsiConfig, "processing_node": ProcessingConfig, "wifi_graph_node": GraphConfig}
+NODES = {
+    "csi_node": CsiConfig,
+    "processing_node": ProcessingConfig,
+    "wifi_graph_node": GraphConfig,
+    "uwb_node": UwbConfig,
+}
 
 
 @pytest.mark.parametrize("node", sorted(NODES))
@@ -24,10 +30,42 @@ def test_default_params_file_lists_every_parameter_at_its_default(node):
     assert load_config(cls, DEFAULT_PARAMS, node) == cls()
 
 
-def test_every_parameter_has_a_description():
-    for cls in NODES.values():
-        for spec in parameter_specs(cls):
-            assert spec.description.strip(), spec.name
+def _yaml_comments(node: str) -> dict[str, str]:
+    """``{parameter: the comment line right above it}`` in the node's section of wais.yaml."""
+    comments, section, previous = {}, None, ""
+    for line in DEFAULT_PARAMS.read_text().splitlines():
+        if line and not line.startswith((" ", "#")):
+            section = line.rstrip(":")
+        elif section == node and line.startswith("    ") and not line.strip().startswith("#"):
+            comments[line.split(":", 1)[0].strip()] = previous
+        previous = line.strip().removeprefix("# ") if line.strip().startswith("#") else ""
+    return comments
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("node", sorted(NODES))
+def test_every_parameter_has_a_description(node):
+    """A user sees each parameter's description in wais.yaml and from `ros2 param describe`."""
+    import rclpy
+
+    from wais_ros.core.ros.parameters import declare_config
+
+    specs = parameter_specs(NODES[node])
+    comments = _yaml_comments(node)
+    assert set(comments) == {s.name for s in specs}
+    for spec in specs:
+        assert len(spec.description.split()) >= 3, spec.name
+        assert comments[spec.name] == spec.description, spec.name
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        ros_node = rclpy.create_node(f"{node}_described", context=context)
+        declare_config(ros_node, NODES[node])
+        described = ros_node.describe_parameters([s.name for s in specs])
+        assert [d.description for d in described] == [s.description for s in specs]
+        ros_node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
 
 
 def test_wildcard_section_and_node_section_merge(tmp_path):

@@ -103,3 +103,15 @@ def test_every_python_file_lives_on_a_floor():
         if path.name != "__init__.py"
     ]
     assert loose == []
+
+
+def test_no_module_over_400_lines():
+    """A module is one idea: past 400 lines it has become several (issue 12)."""
+    packages = [*sorted(NODES), "wais_ros", "bench"]
+    long = [
+        f"{path.relative_to(ROOT)}: {n}"
+        for folder in packages
+        for path in _python_files(folder)
+        if (n := len(path.read_text().splitlines())) > 400
+    ]
+    assert long == []

@@ -14,6 +14,7 @@ FORBIDDEN = {
     "csi_node.node": {"scipy", "gtsam", "matplotlib", "rosbags", "mcap", "tqdm"},
     "processing_node.node": {"scipy", "gtsam", "matplotlib", "rosbags", "mcap", "tqdm"},
     "wifi_graph_node.node": {"scipy", "matplotlib", "rosbags", "mcap", "tqdm"},
+    "uwb_node.node": {"scipy", "gtsam", "matplotlib", "rosbags", "mcap", "tqdm"},
 }
 
 

@@ -19,8 +19,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PCAP = ROOT.parent / "shared" / "data" / "nexmon_bcm4366c0_80mhz_example.pcap"
+DECARANGING_LOG = ROOT.parent / "shared" / "data" / "uwb" / "kolakowski-2018" / "1.log.gz"
 RUNS_UNTIL_STOPPED = re.compile(
-    r"^(csi_node|processing_node|wifi_graph_node|wais launch|wais record)\b"
+    r"^(csi_node|processing_node|wifi_graph_node|uwb_node|wais launch|wais record)\b"
 )
 
 
@@ -48,6 +49,7 @@ def test_make_lines_are_makefile_targets():
 def test_every_readme_command_runs(tmp_path):
     (tmp_path / "config").symlink_to(ROOT / "config")
     (tmp_path / "capture.pcap").symlink_to(PCAP)
+    (tmp_path / "decaranging.log.gz").symlink_to(DECARANGING_LOG)
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}")
     ran = 0
     for block in readme_blocks():

@@ -4,6 +4,8 @@ A robot re-entering a known building loads the map at start, so its first bearin
 corrects it; the map is written on shutdown or on request.
 """
 
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -33,16 +35,40 @@ def save_ap_map(path: Path, aps: list[AccessPointEstimate], frame_id: str) -> No
     }
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(yaml.safe_dump(document, sort_keys=False))
-    tmp.replace(path)
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(yaml.safe_dump(document, sort_keys=False))
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def fallback_paths(path: Path) -> list[Path]:
+    """Where a map goes when ``path`` cannot be written: ``$ROS_HOME/wais`` (``~/.ros``), then
+    the temporary directory."""
+    ros_home = Path(os.environ.get("ROS_HOME") or Path.home() / ".ros")
+    name = path.name or "ap_map.yaml"
+    return [ros_home / "wais" / name, Path(tempfile.gettempdir()) / f"wais-{os.getuid()}" / name]
+
+
+def save_ap_map_somewhere(path: Path, aps: list[AccessPointEstimate], frame_id: str) -> Path:
+    """Save to ``path`` or, failing that, the first of :func:`fallback_paths` that works (a
+    map learnt over a shift must not be lost to a typo); the path written, or WaisError."""
+    failures = []
+    for candidate in [Path(path), *fallback_paths(Path(path))]:
+        try:
+            save_ap_map(candidate, aps, frame_id)
+            return candidate
+        except OSError as exc:
+            failures.append(f"{candidate}: {exc.strerror or exc}")
+    raise WaisError("the AP map could not be written anywhere: " + "; ".join(failures))
 
 
 def load_ap_map(path: Path) -> list[AccessPointEstimate]:
     """The APs of a map file; WaisError naming the problem when it cannot be used."""
     try:
         document = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as exc:
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         raise WaisError(f"AP map {path}: cannot read it ({exc})") from None
     if not isinstance(document, dict) or document.get("format") != FORMAT:
         raise WaisError(f"AP map {path}: not a '{FORMAT}' file")

@@ -4,6 +4,7 @@ The same factors iSAM2 saw, solved to convergence at once: the bar the real-time
 compared with (it cannot know the future; the batch uses every bearing for every pose).
 """
 
+import logging
 from dataclasses import dataclass
 
 import gtsam
@@ -12,6 +13,9 @@ import numpy as np
 from wais_ros.core.measurements import AccessPointEstimate, OdometrySample
 from wifi_graph_node.graph import WifiGraph
 from wifi_graph_node.poses import quaternion_xyzw
+from wifi_graph_node.smoother import start_values
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass
@@ -27,14 +31,7 @@ class BatchResult:
 def batch_optimum(graph: WifiGraph, max_iterations: int = 100) -> BatchResult:
     """LM over every factor of ``graph``, started from its current smoothed estimate."""
     factors, initial = graph.graph_and_initial()
-    estimate = graph.current_estimate()
-    start = gtsam.Values()
-    for key in initial.keys():  # noqa: SIM118 (gtsam.Values is not a dict)
-        source = estimate if estimate.exists(key) else initial
-        if gtsam.Symbol(key).chr() == ord("x"):
-            start.insert(key, source.atPose3(key))
-        else:
-            start.insert(key, source.atPoint3(key))
+    start = start_values(initial, graph.current_estimate(), graph.scalar_chars())
     params = gtsam.LevenbergMarquardtParams()
     params.setMaxIterations(max_iterations)
     optimizer = gtsam.LevenbergMarquardtOptimizer(factors, start, params)
@@ -53,7 +50,8 @@ def batch_optimum(graph: WifiGraph, max_iterations: int = 100) -> BatchResult:
     ]
     try:
         marginals = gtsam.Marginals(factors, result)
-    except RuntimeError:
+    except RuntimeError as exc:
+        logger.warning("batch optimum: no marginals (%s); the APs report unit covariances", exc)
         marginals = None
     n_bearings = {ap.txmac: ap.n_bearings for ap in graph.access_points()}
     aps = []

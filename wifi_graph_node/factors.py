@@ -136,13 +136,13 @@ def tilt_prior(key: int, odom_pose: gtsam.Pose3, sigma: float) -> gtsam.PriorFac
     return gtsam.PriorFactorPose3(key, odom_pose, noise)
 
 
+def plane_prior(key: int, height: float, sigma: float) -> gtsam.PoseTranslationPrior3D:
+    """A keyframe's height in ``map`` held at the plane's (x and y free)."""
+    noise = gtsam.noiseModel.Diagonal.Precisions(np.array([0.0, 0.0, sigma**-2]))
+    return gtsam.PoseTranslationPrior3D(key, np.array([0.0, 0.0, height]), noise)
+
+
 def ap_prior(key: int, position: np.ndarray, covariance: np.ndarray) -> gtsam.PriorFactorPoint3:
     """A prior on an AP position with a 3x3 covariance."""
     noise = gtsam.noiseModel.Gaussian.Covariance(np.asarray(covariance, dtype=np.float64))
     return gtsam.PriorFactorPoint3(key, np.asarray(position, dtype=np.float64), noise)
-
-
-def ap_height_prior(key: int, position: np.ndarray, horizontal_sigma: float, height_sigma: float):
-    """The AP height (unobservable from azimuths), plus an optional weak horizontal prior."""
-    cov = np.diag([horizontal_sigma**2, horizontal_sigma**2, height_sigma**2])
-    return ap_prior(key, position, cov)

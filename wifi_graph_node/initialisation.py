@@ -56,7 +56,8 @@ def angular_residuals(rays: Rays, point: np.ndarray) -> np.ndarray:
 def _inliers(rays: Rays, point: np.ndarray, inlier_angle: float) -> np.ndarray:
     far = np.linalg.norm(point[None, :] - rays.origins, axis=1) >= _MIN_RANGE
     limit = np.minimum(inlier_angle, 3.0 * rays.sigmas)
-    return far & (np.abs(angular_residuals(rays, point)) < limit)
+    inliers: np.ndarray = far & (np.abs(angular_residuals(rays, point)) < limit)
+    return inliers
 
 
 def _pair_hypotheses(rays: Rays) -> np.ndarray:
@@ -73,10 +74,13 @@ def _pair_hypotheses(rays: Rays) -> np.ndarray:
     t_i = (w[:, 0] * d[j, 1] - w[:, 1] * d[j, 0]) / cross
     t_j = (w[:, 0] * d[i, 1] - w[:, 1] * d[i, 0]) / cross
     front = (t_i > 0.0) & (t_j > 0.0) & (t_i < _MAX_RANGE) & (t_j < _MAX_RANGE)
-    return rays.origins[i[front]] + t_i[front, None] * d[i[front]]
+    crossings: np.ndarray = rays.origins[i[front]] + t_i[front, None] * d[i[front]]
+    return crossings
 
 
-def _refine(rays: Rays, point: np.ndarray, inliers: np.ndarray, iterations: int = 5):
+def _refine(
+    rays: Rays, point: np.ndarray, inliers: np.ndarray, iterations: int = 5
+) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Newton on the angular residuals of the inliers; returns (point, 2x2 covariance)."""
     cov = np.full((2, 2), np.inf)
     for _ in range(iterations):
@@ -152,4 +156,5 @@ def strongest_rssi_start(
     if rssi.size == 0 or not np.any(np.isfinite(rssi)):
         return None
     k = int(np.nanargmax(rssi))
-    return origins[k] + perturbation * np.array([np.cos(angles[k]), np.sin(angles[k])])
+    start: np.ndarray = origins[k] + perturbation * np.array([np.cos(angles[k]), np.sin(angles[k])])
+    return start

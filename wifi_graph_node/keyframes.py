@@ -12,15 +12,26 @@ import numpy as np
 
 from wifi_graph_node.poses import interpolate
 
+#: gtsam symbol character of the keyframe poses
+POSE_CHAR = "x"
+#: the covariance of a keyframe that is no longer the latest (never read again)
+_FORGOTTEN = np.zeros((0, 0))
 
-@dataclass
+
+def pose_key(index: int) -> int:
+    """The graph key of keyframe ``index``."""
+    return int(gtsam.symbol(POSE_CHAR, index))
+
+
+@dataclass(slots=True)  # no __dict__: a shift makes thousands
 class Keyframe:
     """One graph pose: its index, stamp and the odometry pose (in ``odom``) at that stamp."""
 
     index: int
     stamp_ns: int
     odom: gtsam.Pose3
-    #: the message covariance (ROS order) at this keyframe
+    #: the message covariance (ROS order) at this keyframe; only the latest keyframe keeps it
+    #: (the next step's noise is its one use), so that a shift's keyframes stay small
     covariance: np.ndarray
 
 
@@ -36,7 +47,7 @@ class KeyframeSelector:
         if last is None:
             return True
         step = last.odom.between(odom)
-        return (
+        return bool(
             np.linalg.norm(step.translation()) >= self.distance
             or np.linalg.norm(gtsam.Rot3.Logmap(step.rotation())) >= self.angle
             or stamp_ns - last.stamp_ns >= self.interval_ns
@@ -44,7 +55,13 @@ class KeyframeSelector:
 
 
 class OdometryHistory:
-    """Recent odometry samples, so that a bearing's stamp can be looked up between keyframes."""
+    """Recent odometry samples, so that a bearing's stamp can be looked up between keyframes.
+
+    Not a ``wais_ros.core.trajectory.PoseTrajectory``: a buffer that grows at one end and is
+    trimmed at the other as the robot drives, of ``gtsam.Pose3`` in ``odom``, interpolated on
+    the SE(3) geodesic the graph's factors use (the evaluation type interpolates position and
+    rotation apart, in numpy arrays rebuilt for each query).
+    """
 
     def __init__(self) -> None:
         self._stamps: list[int] = []
@@ -83,6 +100,8 @@ class Keyframes:
         self._stamps: list[int] = []
 
     def append(self, frame: Keyframe) -> None:
+        if self.frames:
+            self.frames[-1].covariance = _FORGOTTEN
         self.frames.append(frame)
         self._stamps.append(frame.stamp_ns)
 

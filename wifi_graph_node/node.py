@@ -1,43 +1,50 @@
-"""wifi_graph_node: fuses ``/odom`` and ``/bearing`` into ``/wais/odometry`` and the AP map.
+"""wifi_graph_node: fuses ``odom``, ``bearing`` and (``use_uwb``) ``uwb/range`` into
+``wais/odometry`` and the AP map.
 
 Thin: messages in, :class:`~wifi_graph_node.graph.WifiGraph` calls, messages out. Outputs:
-``/wais/odometry`` (one per ``/odom`` message), ``/tf`` (``map`` -> ``odom``), ``/wais/path``
-and ``/wais/access_points`` (after each keyframe), ``/wais/access_points/markers`` (APs with
-their 2-sigma uncertainty ellipsoids, for RViz and Foxglove); service ``~/save_map``.
+``wais/odometry`` (one per ``odom`` message), ``/tf`` (``map`` -> ``odom``), ``wais/path``
+and ``wais/access_points`` (after each keyframe), ``wais/access_points/markers`` (APs with
+their 2-sigma uncertainty ellipsoids, for RViz and Foxglove); service ``~/save_map``. Names
+are relative (``wais_ros.core.topics``): ``-r __ns:=/robot1`` runs a second robot beside the
+first. The path and the maps are latched, so a viewer opened late gets them at once.
 """
 
-from builtin_interfaces.msg import Duration
+import sys
+from pathlib import Path as FilePath
+
+from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rf_msgs.msg import AccessPointMap, Bearing, BearingQuality
+from rf_msgs.msg import AccessPointMap, Bearing, BearingQuality, UwbRange
 from std_msgs.msg import ColorRGBA
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
-from wais_ros.core import messages
+from wais_ros.core import messages, topics
+from wais_ros.core.errors import WaisError
 from wais_ros.core.measurements import AccessPointEstimate, mac_to_str
+from wais_ros.core.ros.diagnostics import CounterReporter
 from wais_ros.core.ros.kit import RclpyKit
+from wais_ros.core.ros.logging import LoggingBridge
 from wais_ros.core.ros.parameters import declare_config
-from wais_ros.core.ros.qos import PUBLISHER_EVENTS
+from wais_ros.core.ros.qos import LATCHED, PUBLISHER_EVENTS, STREAM
 from wais_ros.core.ros.run import run_node
 from wais_ros.core.time import stamp_to_ns
-from wifi_graph_node.ap_map import uncertainty_ellipsoid
+from wais_ros.core.uwb import range_from_msg
+from wifi_graph_node.ap_map import save_ap_map_somewhere, uncertainty_ellipsoid
 from wifi_graph_node.config import GraphConfig
 from wifi_graph_node.graph import WifiGraph
 from wifi_graph_node.pairing import BearingPairer
 
-#: lossless both ways (FACTS.md section 1): a recorder of /wais/odometry misses nothing
-RELIABLE_ALL = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL)
-#: the path and the AP map are snapshots: only the latest matter
-LATEST = QoSProfile(
-    reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10
-)
+#: odometry this much (ns) older than the last is a jump back in time: the graph starts again
+TIME_JUMP_NS = 5 * 10**9
+#: seconds between two looks for another wifi_graph_node publishing on /tf
+OTHER_GRAPH_CHECK_S = 5.0
 
 
-def ap_markers(frame_id: str, stamp, aps: list[AccessPointEstimate]) -> MarkerArray:
+def ap_markers(frame_id: str, stamp: Time, aps: list[AccessPointEstimate]) -> MarkerArray:
     """An ellipsoid (2 sigma) and a MAC label per AP."""
     markers = [Marker(action=Marker.DELETEALL)]
     for i, ap in enumerate(aps):
@@ -85,39 +92,100 @@ class WifiGraphNode(Node):
 
     def __init__(self) -> None:
         super().__init__("wifi_graph_node")
+        self.log_bridge = LoggingBridge(self, "wifi_graph_node")
         self.config = declare_config(self, GraphConfig)
-        log = self.get_logger().info
-        self.graph = WifiGraph(self.config, log=log)
+        self._start_graph()
         self.kit = RclpyKit()
+        self.reporter = CounterReporter(
+            self,
+            self.graph.counters.room,
+            lambda: self.graph.counters.snapshot(),  # the graph of the moment (see _restart)
+            self.config.summary_period,
+        )
+        self._restarts = 0
+        self._last_odom_ns: int | None = None
+        self._other_tf_said = False
+        self.create_timer(OTHER_GRAPH_CHECK_S, self._check_other_graphs)
+        self.odometry_pub = self.create_publisher(
+            Odometry, topics.WAIS_ODOMETRY, STREAM, event_callbacks=PUBLISHER_EVENTS
+        )
+        self.path_pub = self.create_publisher(
+            Path, topics.WAIS_PATH, LATCHED, event_callbacks=PUBLISHER_EVENTS
+        )
+        self.aps_pub = self.create_publisher(
+            AccessPointMap, topics.ACCESS_POINTS, LATCHED, event_callbacks=PUBLISHER_EVENTS
+        )
+        self.markers_pub = self.create_publisher(
+            MarkerArray, topics.ACCESS_POINT_MARKERS, LATCHED, event_callbacks=PUBLISHER_EVENTS
+        )
+        self.tf_pub = self.create_publisher(
+            TFMessage, topics.TF, STREAM, event_callbacks=PUBLISHER_EVENTS
+        )
+        odom = self.create_subscription(Odometry, self.config.odom_topic, self.on_odometry, STREAM)
+        bearing = self.create_subscription(
+            Bearing, self.config.bearing_topic, self.on_bearing, STREAM
+        )
+        self.create_subscription(
+            BearingQuality, self.config.bearing_quality_topic, self.on_quality, STREAM
+        )
+        if self.config.use_uwb:
+            self.create_subscription(UwbRange, self.config.uwb_range_topic, self.on_range, STREAM)
+        self.create_service(Trigger, "~/save_map", self.on_save_map)
+        self.get_logger().info(
+            f"wifi_graph_node: {odom.topic_name} + {bearing.topic_name} -> "
+            f"{self.odometry_pub.topic_name} in '{self.config.map_frame}'"
+        )
+
+    def _start_graph(self) -> None:
+        self.graph = WifiGraph(self.config)
         self.pairer = BearingPairer(
             self.config.bearing_sigma,
             round(self.config.bearing_delay * 0.5e9),
             self.graph.counters,
         )
-        publish = {"event_callbacks": PUBLISHER_EVENTS}
-        self.odometry_pub = self.create_publisher(
-            Odometry, "/wais/odometry", RELIABLE_ALL, **publish
-        )
-        self.path_pub = self.create_publisher(Path, "/wais/path", LATEST, **publish)
-        self.aps_pub = self.create_publisher(
-            AccessPointMap, "/wais/access_points", LATEST, **publish
-        )
-        self.markers_pub = self.create_publisher(
-            MarkerArray, "/wais/access_points/markers", LATEST, **publish
-        )
-        self.tf_pub = self.create_publisher(TFMessage, "/tf", RELIABLE_ALL, **publish)
-        self.create_subscription(Odometry, self.config.odom_topic, self.on_odometry, RELIABLE_ALL)
-        self.create_subscription(Bearing, self.config.bearing_topic, self.on_bearing, RELIABLE_ALL)
-        self.create_subscription(
-            BearingQuality, self.config.bearing_quality_topic, self.on_quality, RELIABLE_ALL
-        )
-        self.create_service(Trigger, "~/save_map", self.on_save_map)
-        self.create_timer(1.0, lambda: self.graph.counters.report_new_drops(log))
         self._keyframes_published = 0
-        log(
-            f"wifi_graph_node: {self.config.odom_topic} + {self.config.bearing_topic} -> "
-            f"/wais/odometry in '{self.config.map_frame}'"
+
+    def _restart(self, back_ns: int) -> None:
+        """Odometry went back in time (``wais replay --loop``, a clock reset): start a new
+        graph, from the AP map learnt so far when ``ap_map_file`` is set, instead of dropping
+        every later message as backwards."""
+        self._restarts += 1
+        where = ""
+        aps = self.graph.access_points()
+        if self.config.ap_map_file and aps:
+            try:
+                self.graph.save_map(self.config.ap_map_file)
+                where = f", from the AP map saved to {self.config.ap_map_file}"
+            except OSError as exc:
+                where = f" (the AP map could not be saved: {exc.strerror or exc})"
+        self.get_logger().warning(
+            f"odometry stamps jumped back {back_ns / 1e9:.1f} s (a replay looping, a clock "
+            f"reset?): the graph starts again{where}"
         )
+        self._start_graph()
+        self.graph.counters.count("restarts_on_time_jump", self._restarts)
+
+    def _check_other_graphs(self) -> None:
+        """Warn once when another wifi_graph_node publishes on /tf in this domain: with the same
+        frames, two ``map -> odom`` transforms fight over the robot's place."""
+        if self._other_tf_said:
+            return
+        mine = self.get_name()
+        graphs = [
+            f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+            for i in self.get_publishers_info_by_topic(topics.TF)
+            if i.node_name == mine
+        ]
+        if self.get_fully_qualified_name() in graphs:
+            graphs.remove(self.get_fully_qualified_name())  # our own publisher
+        if graphs:
+            self._other_tf_said = True
+            self.get_logger().warning(
+                f"another {mine} ({', '.join(sorted(graphs))}) publishes on {topics.TF} too: with "
+                f"the same frames ('{self.config.map_frame}' -> '{self.config.odom_frame}') the "
+                "two transforms fight; give each robot its own map_frame/odom_frame or its own "
+                "ROS_DOMAIN_ID (said once)"
+            )
 
     def on_bearing(self, msg: Bearing) -> None:
         try:
@@ -131,12 +199,23 @@ class WifiGraphNode(Node):
     def on_quality(self, msg: BearingQuality) -> None:
         quality = messages.quality_from_msg(msg)
         for paired in self.pairer.add_quality(
-            stamp_to_ns(msg.header.stamp), bytes(msg.txmac), quality
+            stamp_to_ns(msg.header.stamp), bytes(msg.txmac), quality, str(msg.header.frame_id)
         ):
             self.graph.add_bearing(paired)
 
+    def on_range(self, msg: UwbRange) -> None:
+        try:
+            r = range_from_msg(msg)
+        except ValueError:
+            self.graph.counters.drop("malformed_range")
+            return
+        self.graph.add_range(r)
+
     def on_odometry(self, msg: Odometry) -> None:
         o = messages.odometry_from_msg(msg)
+        if self._last_odom_ns is not None and o.stamp_ns < self._last_odom_ns - TIME_JUMP_NS:
+            self._restart(self._last_odom_ns - o.stamp_ns)
+        self._last_odom_ns = o.stamp_ns
         for b in self.pairer.flush(o.stamp_ns):
             self.graph.add_bearing(b)
         corrected = self.graph.add_odometry(o)
@@ -148,26 +227,42 @@ class WifiGraphNode(Node):
             self._keyframes_published = len(self.graph.update_times_s)
             self.publish_map(o.stamp_ns, msg.header.stamp)
 
-    def publish_map(self, stamp_ns: int, stamp) -> None:
+    def publish_map(self, stamp_ns: int, stamp: Time) -> None:
         frame = self.config.map_frame
         self.path_pub.publish(messages.path_msg(self.kit, stamp_ns, frame, self.graph.path()))
         aps = self.graph.access_points()
         self.aps_pub.publish(messages.ap_map_msg(self.kit, stamp_ns, frame, aps))
         self.markers_pub.publish(ap_markers(frame, stamp, aps))
 
-    def on_save_map(self, request, response):
+    def on_save_map(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         if not self.config.ap_map_file:
             response.success, response.message = False, "parameter 'ap_map_file' is empty"
             return response
-        self.graph.save_map(self.config.ap_map_file)
+        try:
+            self.graph.save_map(self.config.ap_map_file)
+        except OSError as exc:  # answer with the cause; the node and its map live on
+            response.success = False
+            response.message = f"cannot write {self.config.ap_map_file}: {exc.strerror or exc}"
+            self.get_logger().error(f"~/save_map: {response.message}")
+            return response
         response.success, response.message = True, f"saved to {self.config.ap_map_file}"
         return response
 
     def close(self) -> None:
         """Save the AP map (``run_node`` calls this on shutdown)."""
-        self.get_logger().info(self.graph.counters.summary())
-        if self.config.ap_map_file and self.graph.access_points():
-            self.graph.save_map(self.config.ap_map_file)
+        self.reporter.close()
+        aps = self.graph.access_points()
+        if self.config.ap_map_file and aps:
+            # stderr, not the logger: at SIGINT the ROS context may be gone already
+            wanted = FilePath(self.config.ap_map_file)
+            try:
+                saved = save_ap_map_somewhere(wanted, aps, self.config.map_frame)
+            except WaisError as exc:
+                print(f"wifi_graph_node: {exc}", file=sys.stderr, flush=True)
+            else:
+                where = "" if saved == wanted else f" ({wanted} could not be written)"
+                print(f"wifi_graph_node: AP map saved to {saved}{where}", file=sys.stderr)
+        self.log_bridge.close()
 
 
 def main() -> int:

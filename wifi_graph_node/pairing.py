@@ -1,4 +1,5 @@
-"""Pair each ``Bearing`` with its ``BearingQuality`` companion (same header stamp and txmac).
+"""Pair each ``Bearing`` with its ``BearingQuality`` companion (same header and txmac: the
+frame too, so that arrays at two APs that measure the robot at one stamp stay apart).
 
 The two arrive on separate topics in either order. A bearing whose quality has not come by the
 time odometry passes its stamp plus ``wait`` goes on alone, with the default sigma, so that it
@@ -16,11 +17,11 @@ class BearingPairer:
         self.default_sigma = default_sigma
         self.wait_ns = wait_ns
         self.counters = counters
-        self._bearings: dict[tuple[int, bytes], BearingMeasurement] = {}
-        self._qualities: dict[tuple[int, bytes], BearingQuality] = {}
+        self._bearings: dict[tuple[int, bytes, str], BearingMeasurement] = {}
+        self._qualities: dict[tuple[int, bytes, str], BearingQuality] = {}
 
     def add_bearing(self, b: BearingMeasurement) -> list[BearingMeasurement]:
-        key = (b.stamp_ns, bytes(b.txmac))
+        key = (b.stamp_ns, bytes(b.txmac), b.frame_id)
         quality = self._qualities.pop(key, None)
         if quality is None:
             self._bearings[key] = b
@@ -28,9 +29,9 @@ class BearingPairer:
         return [quality.apply_to(b)]
 
     def add_quality(
-        self, stamp_ns: int, txmac: bytes, quality: BearingQuality
+        self, stamp_ns: int, txmac: bytes, quality: BearingQuality, frame_id: str = ""
     ) -> list[BearingMeasurement]:
-        key = (stamp_ns, bytes(txmac))
+        key = (stamp_ns, bytes(txmac), frame_id)
         b = self._bearings.pop(key, None)
         if b is None:
             self._qualities[key] = quality

@@ -24,7 +24,7 @@ def pose3_from_xyzrpy(values: list[float]) -> gtsam.Pose3:
 def quaternion_xyzw(pose: gtsam.Pose3) -> np.ndarray:
     """The ``(x, y, z, w)`` quaternion of a pose."""
     q = pose.rotation().toQuaternion()
-    return np.array([q.x(), q.y(), q.z(), q.w()])
+    return np.array([q.x(), q.y(), q.z(), q.w()])  # type: ignore[attr-defined]
 
 
 def sample_of(
@@ -50,7 +50,8 @@ def interpolate(a: gtsam.Pose3, b: gtsam.Pose3, fraction: float) -> gtsam.Pose3:
 
 def ros_covariance_to_gtsam(cov: np.ndarray) -> np.ndarray:
     """A 6x6 ROS pose covariance reordered to gtsam's (rotation, translation) tangent."""
-    return np.asarray(cov, dtype=np.float64)[np.ix_(ROS_TO_GTSAM, ROS_TO_GTSAM)]
+    reordered: np.ndarray = np.asarray(cov, dtype=np.float64)[np.ix_(ROS_TO_GTSAM, ROS_TO_GTSAM)]
+    return reordered
 
 
 def gtsam_covariance_to_ros(cov: np.ndarray) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Nexmon UDP payloads built from their documented layout (FACTS.md s.4), for the csi tests."""
+"""Nexmon UDP payloads built from their documented layout (docs/FACTS.md s.4), for the csi tests."""
 
 import struct
 

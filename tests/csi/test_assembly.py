@@ -1,4 +1,4 @@
-"""Packets -> 4x4 frames (INTERFACE.md, FACTS.md s.3), and the capture formats around them."""
+"""Packets -> 4x4 frames (docs/INTERFACE.md, docs/FACTS.md s.3), and the capture formats."""
 
 import struct
 

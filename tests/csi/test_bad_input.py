@@ -124,7 +124,7 @@ def test_truncated_capture_keeps_what_came_before(tmp_path):
     assert ingest.counters.dropped() == {"capture/truncated_record": 1}
 
 
-def test_corrupt_record_length_ends_the_read_counted(tmp_path):
+def test_corrupt_record_length_is_skipped_counted(tmp_path):
     data = bytearray(SHARED_PCAP.read_bytes())
     record = 16 + 1084
     struct.pack_into("<I", data, 24 + 10 * record + 8, 10**8)  # 11th record claims 100 MB
@@ -132,8 +132,8 @@ def test_corrupt_record_length_ends_the_read_counted(tmp_path):
     bad.write_bytes(bytes(data))
     ingest = CsiIngest(CsiConfig())
     frames = list(capture_frames(PcapReader(bad, 5500, ingest.counters), ingest))
-    assert len(frames) == 10
-    assert ingest.counters.dropped() == {"capture/truncated_record": 1}
+    assert len(frames) == 292  # the read resynchronises on the 12th record (test_faults_tools)
+    assert ingest.counters.dropped() == {"capture/corrupt_record": 1}
 
 
 @pytest.mark.parametrize(

@@ -1,4 +1,4 @@
-"""Our Nexmon decoding against csiread, the reference decoder's port (FACTS.md s.4).
+"""Our Nexmon decoding against csiread, the reference decoder's port (docs/FACTS.md section 4).
 
 csiread renders nexmon_csi's ``unpack_float.c`` bit for bit. The reference's MEX entry calls
 ``unpack_float_acphy(nbits=10, autoscale=1, ...)``: per packet it shifts every word by one power

@@ -1,6 +1,7 @@
 """The Wi-Fi graph on worlds made from geometry: accuracy, robustness, determinism, bad input."""
 
 import dataclasses
+import logging
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ from wifi_graph_node.graph import WifiGraph
 
 
 def _graph(world, **overrides) -> WifiGraph:
-    return WifiGraph(GraphConfig(radio_pose=world.radio_pose, **overrides), log=lambda m: None)
+    return WifiGraph(GraphConfig(radio_pose=world.radio_pose, **overrides))
 
 
 @pytest.fixture(scope="module")
@@ -210,26 +211,34 @@ def test_config_errors_name_the_parameter():
             WifiGraph(GraphConfig(**overrides))
 
 
-def test_an_indeterminant_step_is_held_back_and_the_graph_goes_on():
+@pytest.mark.parametrize(("fixed_lag", "recovery"), [(0.0, "rebuilds"), (60.0, "window_restarts")])
+def test_an_indeterminant_step_is_held_back_and_the_graph_goes_on(caplog, fixed_lag, recovery):
+    """The whole graph rebuilds; a fixed lag restarts from its latest keyframe, and the bearings
+    still to come on the keyframes before it are dropped (not a failure at every step after)."""
     world = make_world(seed=7, duration_s=120.0)
-    g = _graph(world, fixed_lag=0.0)
+    g = _graph(world, fixed_lag=fixed_lag)
     real_update = g._smoother.update
     failed = []
 
     def update_failing_once(factors, values, stamp_s, aps):
         ap_keys = [k for k in values.keys() if chr(k >> 56) == "l"]  # noqa: SIM118
-        if ap_keys and not failed:
+        if ap_keys and set(aps) - set(ap_keys) and not failed:  # an AP starts beside others
             failed.append(stamp_s)
             real_update(factors, values, stamp_s, aps)  # iSAM2 now holds a broken step
             raise RuntimeError("Indeterminant linear system detected (injected)")
         real_update(factors, values, stamp_s, aps)
 
-    clean = _graph(world, fixed_lag=0.0)
+    clean = _graph(world, fixed_lag=fixed_lag)
     expected = trajectory_errors(feed(clean, world), world.truth)
     g._smoother.update = update_failing_once
-    ours = trajectory_errors(feed(g, world), world.truth)
+    with caplog.at_level(logging.INFO, logger="wifi_graph_node"):
+        ours = trajectory_errors(feed(g, world), world.truth)
     assert failed and g.counters["indeterminant_updates"] == 1
-    assert g.counters["access_points_held_back"] >= 1 and g.counters["rebuilds"] == 1
+    failures = [r for r in caplog.records if "could not solve" in r.getMessage()]
+    assert [r.levelno for r in failures] == [logging.WARNING]
+    assert g.counters["access_points_held_back"] >= 1 and g.counters[recovery] == 1
+    left = g.counters["dropped/bearing_keyframe_left_window"]
+    assert (left > 0) == (fixed_lag > 0) and left < 0.02 * g.counters["bearings"]
     assert len(g.access_points()) == len(world.aps)
     assert ours["ate_median_m"] < expected["ate_median_m"] + 0.2
 
@@ -281,7 +290,7 @@ def test_corridor_runs():
 
 
 def test_bearing_only_before_odometry_is_buffered():
-    g = WifiGraph(GraphConfig(), log=lambda m: None)
+    g = WifiGraph(GraphConfig())
     g.add_bearing(BearingMeasurement(stamp_ns=5, txmac=b"\x01" * 6, aoa=0.1))
     assert g.counters["bearings"] == 1 and g.access_points() == []
     g.add_odometry(OdometrySample(10, np.zeros(3), np.array([0, 0, 0, 1.0])))

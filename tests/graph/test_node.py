@@ -9,16 +9,15 @@ from pathlib import Path
 import pytest
 import rclpy
 from nav_msgs.msg import Odometry
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rf_msgs.msg import AccessPointMap, Bearing, BearingQuality
 
 from tests.graph.world import make_world
 from wais_ros.core import messages
 from wais_ros.core.ros.kit import RclpyKit
+from wais_ros.core.ros.qos import STREAM as QOS
 from wifi_graph_node.ap_map import load_ap_map
 
 BIN = Path(sys.executable).parent
-QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL)
 
 
 @pytest.mark.ros

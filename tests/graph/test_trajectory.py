@@ -1,10 +1,17 @@
 """ATE raw and aligned, orientation error and AP error against a known answer."""
 
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
 
 from wais_ros.core.measurements import AccessPointEstimate, OdometrySample
-from wais_ros.tools.evaluation.trajectory import ap_errors, rigid_alignment, trajectory_errors
+from wais_ros.core.trajectory import PoseTrajectory
+from wais_ros.tools.evaluation.trajectory import (
+    ap_errors,
+    associate,
+    rigid_alignment,
+    trajectory_errors,
+)
 
 
 def _trajectory(n=200, yaw=0.0, shift=(0.0, 0.0, 0.0), noise=0.0, seed=0):
@@ -37,6 +44,20 @@ def test_noise_gives_its_rmse_and_interpolation_between_stamps():
     assert abs(f["ate_rmse_m"] - 0.1 * np.sqrt(3)) < 0.03
     half = [OdometrySample(s.stamp_ns + 5 * 10**7, s.position, s.orientation) for s in truth[:-1]]
     assert trajectory_errors(half, truth)["ate_median_m"] < 0.2
+
+
+def test_association_keeps_the_estimate_inside_the_reference_and_interpolates_it_there():
+    reference = PoseTrajectory.from_samples(_trajectory(n=11))  # stamps 0, 0.1 s, ... 1 s
+    stamps = np.array([-5, 0, 25, 50, 1000, 1001]) * 10**6  # ms -> ns
+    estimate = PoseTrajectory(stamps, np.zeros((6, 3)), np.tile([0.0, 0.0, 0.0, 1.0], (6, 1)))
+    est, ref = associate(estimate, reference)
+    assert est.stamps_ns.tolist() == ref.stamps_ns.tolist() == [0, 25e6, 50e6, 1e9]
+    p0, p1 = reference.positions[:2]
+    assert np.allclose(ref.positions[1:3], [0.75 * p0 + 0.25 * p1, 0.5 * p0 + 0.5 * p1])
+    assert np.array_equal(ref.positions[3], reference.positions[-1])
+    later = PoseTrajectory(stamps[-1:], np.zeros((1, 3)), np.array([[0.0, 0.0, 0.0, 1.0]]))
+    with pytest.raises(ValueError, match="do not overlap"):
+        associate(later, reference)
 
 
 def test_alignment_recovers_a_rotation_in_3d():

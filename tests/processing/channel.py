@@ -1,6 +1,6 @@
 """CSI made from geometry for the processing tests: plane waves, reflections, receiver effects.
 
-Written from the conventions of FACTS.md section 3 independently of the code under test: a path
+Written from the conventions of docs/FACTS.md section 3 independently of the code under test: a path
 from bearing theta with delay tau reaches antenna m with the phase
 ``+2 pi f / c (x_m cos theta + y_m sin theta) - 2 pi f tau``.
 """
@@ -16,7 +16,7 @@ SPACING = 312_500.0
 SQUARE = np.array([[0.0, 0.0], [0.0, 0.019], [-0.019, 0.0], [-0.019, 0.019]])
 ULA = np.array([[0.0, 0.0], [0.0, -0.026], [0.0, -0.052], [0.0, -0.078]])
 MAC = bytes([0x02, 0, 0, 0, 0, 1])
-#: used-subcarrier tables of FACTS.md section 3: (edge, excluded |k|)
+#: used-subcarrier tables of docs/FACTS.md section 3: (edge, excluded |k|)
 TABLES = {80: (122, {0, 1, 11, 39, 75, 103}), 40: (58, {0, 1, 11, 25, 53}), 20: (27, {0, 7, 21})}
 
 

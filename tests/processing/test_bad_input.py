@@ -1,6 +1,7 @@
 """Bad input: a counted drop or a clear start-up error, never a crash or silent corruption."""
 
 import dataclasses
+import logging
 
 import numpy as np
 import pytest
@@ -16,8 +17,8 @@ def _frames(n: int = 12, **kwargs):
     return moving_frames(0.4, n, np.random.default_rng(1), **kwargs)
 
 
-def _estimator(log=None, **config) -> BearingEstimator:
-    return BearingEstimator(ProcessingConfig(**config), log=log or (lambda _: None))
+def _estimator(**config) -> BearingEstimator:
+    return BearingEstimator(ProcessingConfig(**config))
 
 
 def _with_csi(f, csi):
@@ -47,10 +48,9 @@ def _with_csi(f, csi):
 )
 def test_spoiled_frames_are_counted_drops_and_the_rest_still_works(spoil, reason):
     frames = _frames()
-    messages = []
-    est = _estimator(log=messages.append)
+    est = _estimator()
     good = [b for f in frames for b in est.add(f)]
-    est = _estimator(log=messages.append)
+    est = _estimator()
     mixed = []
     for f in frames:
         mixed += est.add(f)
@@ -80,15 +80,15 @@ def test_weak_frames_are_gated_by_rssi():
     assert est.counters.dropped() == {}
 
 
-def test_a_channel_the_array_aliases_on_is_dropped_with_a_warning():
+def test_a_channel_the_array_aliases_on_is_dropped_with_a_warning(caplog):
     # a square of side 5.2 cm is a full wavelength at 5.8 GHz: bearings alias
     wide = [0.0, 0.0, 0.0, 0.052, -0.052, 0.0, -0.052, 0.052]
-    messages = []
-    est = _estimator(log=messages.append, rx_position=wide)
+    caplog.set_level(logging.WARNING, "processing_node")
+    est = _estimator(rx_position=wide)
     for f in _frames():
         assert est.add(f) == []
     assert est.counters.dropped() == {"array_aliases_on_channel": 12}
-    assert sum("cannot tell bearing" in m for m in messages) == 1
+    assert sum("cannot tell bearing" in m for m in caplog.messages) == 1
 
 
 @pytest.mark.parametrize(
@@ -129,14 +129,14 @@ def test_compensation_files_of_the_wrong_shape_are_startup_errors(tmp_path):
         _estimator(compensation_dir=str(tmp_path))
 
 
-def test_a_compensation_file_for_another_bandwidth_drops_those_frames(tmp_path):
+def test_a_compensation_file_for_another_bandwidth_drops_those_frames(tmp_path, caplog):
     save_compensation(tmp_path, "radio", 42, np.ones((108, 4, 1), dtype=complex))
-    messages = []
-    est = _estimator(log=messages.append, compensation_dir=str(tmp_path))
+    caplog.set_level(logging.WARNING, "processing_node")
+    est = _estimator(compensation_dir=str(tmp_path))
     for f in _frames():
         assert est.add(f) == []
     assert est.counters.dropped() == {"compensation_bandwidth_mismatch": 12}
-    assert sum("108 subcarriers" in m for m in messages) == 1
+    assert sum("108 subcarriers" in m for m in caplog.messages) == 1
 
 
 def test_compensation_for_a_channel_the_array_cannot_serve_is_a_startup_error(tmp_path):

@@ -11,7 +11,8 @@ from tests.processing.channel import SQUARE, ULA, moving_frames, used
 
 def _errors(algo: str, theta: float, positions=SQUARE, **kwargs) -> list[float]:
     flat = [float(v) for v in positions.reshape(-1)]
-    est = BearingEstimator(ProcessingConfig(algo=algo, rx_position=flat), log=lambda _: None)
+    # every window: the algorithms are judged under multipath the confidence gate would drop
+    est = BearingEstimator(ProcessingConfig(algo=algo, rx_position=flat, min_confidence=0.0))
     frames = moving_frames(theta, 16, np.random.default_rng(11), positions=positions, **kwargs)
     bearings = [b for f in frames for b in est.add(f)]
     assert bearings

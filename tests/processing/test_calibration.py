@@ -41,7 +41,7 @@ def test_the_papers_method_recovers_the_offsets_and_fixes_the_bearings(tmp_path)
     offsets = hardware_offsets(4, 80, seed=3)
     frames, thetas = _calibration_run(offsets, rng)
     config = ProcessingConfig(chip_quirks="bcm4366c0")
-    calibrator = PhaseCalibrator(config, log=lambda _: None)
+    calibrator = PhaseCalibrator(config)
     for f, theta in zip(frames, thetas, strict=True):
         assert calibrator.add(f, theta)
     (result,) = calibrator.solve()
@@ -61,8 +61,7 @@ def test_the_papers_method_recovers_the_offsets_and_fixes_the_bearings(tmp_path)
         errors[name] = []
         for theta in np.unique([t for _, t in test]):
             est = BearingEstimator(
-                ProcessingConfig(chip_quirks="bcm4366c0", compensation_dir=folder),
-                log=lambda _: None,
+                ProcessingConfig(chip_quirks="bcm4366c0", compensation_dir=folder)
             )
             for f, t in test:
                 if t == theta:
@@ -77,7 +76,7 @@ def test_levenberg_marquardt_improves_a_poor_coarse_start():
     rng = np.random.default_rng(2)
     offsets = hardware_offsets(4, 80, seed=4)
     frames, thetas = _calibration_run(offsets, rng, n=200, reflection_gain=0.8)
-    calibrator = PhaseCalibrator(ProcessingConfig(chip_quirks="bcm4366c0"), log=lambda _: None)
+    calibrator = PhaseCalibrator(ProcessingConfig(chip_quirks="bcm4366c0"))
     for f, theta in zip(frames, thetas, strict=True):
         calibrator.add(f, theta)
     (result,) = calibrator.solve()
@@ -89,7 +88,7 @@ def test_the_simple_wiros_way_a_static_capture_at_one_bearing():
     offsets = hardware_offsets(4, 80, seed=5)
     theta = np.radians(30.0)
     frames, _ = _calibration_run(offsets, rng, n=100, thetas=np.full(100, theta))
-    calibrator = PhaseCalibrator(ProcessingConfig(chip_quirks="bcm4366c0"), log=lambda _: None)
+    calibrator = PhaseCalibrator(ProcessingConfig(chip_quirks="bcm4366c0"))
     for f in frames:
         calibrator.add(f, theta)
     (result,) = calibrator.solve()
@@ -99,7 +98,7 @@ def test_the_simple_wiros_way_a_static_capture_at_one_bearing():
 def test_too_few_usable_packets_is_a_clear_error():
     rng = np.random.default_rng(4)
     frames, thetas = _calibration_run(None, rng, n=5)
-    calibrator = PhaseCalibrator(ProcessingConfig(), log=lambda _: None)
+    calibrator = PhaseCalibrator(ProcessingConfig())
     for f, theta in zip(frames, thetas, strict=True):
         calibrator.add(f, theta)
     with pytest.raises(WaisError, match="only 5 usable packets"):

@@ -1,5 +1,7 @@
 """Hardware phase offsets, compensation files and chip quirks."""
 
+import logging
+
 import numpy as np
 
 from processing_node.band import band_of
@@ -14,8 +16,8 @@ def _errors(bearings, theta):
     return [np.degrees(abs(np.angle(np.exp(1j * (b.aoa - theta))))) for b in bearings]
 
 
-def _run(config, frames, log=None):
-    est = BearingEstimator(config, log=log or (lambda _: None))
+def _run(config, frames):
+    est = BearingEstimator(config)
     return [b for f in frames for b in est.add(f)], est
 
 
@@ -35,14 +37,14 @@ def test_compensation_removes_hardware_offsets_and_marks_bearings_calibrated(tmp
     assert np.median(raw_errors) > 10 * np.median(fixed_errors)
 
 
-def test_a_missing_compensation_file_is_warned_once_per_radio_and_channel(tmp_path):
+def test_a_missing_compensation_file_is_warned_once_per_radio_and_channel(tmp_path, caplog):
     save_compensation(tmp_path, "other", 42, np.ones((234, 4, 1)))
-    messages = []
+    caplog.set_level(logging.WARNING, "processing_node")
     frames = moving_frames(0.2, 20, np.random.default_rng(2))
     frames += moving_frames(0.2, 20, np.random.default_rng(3), chan=155, t0_ns=5 * 10**9)
-    bearings, _ = _run(ProcessingConfig(compensation_dir=str(tmp_path)), frames, messages.append)
+    bearings, _ = _run(ProcessingConfig(compensation_dir=str(tmp_path)), frames)
     assert bearings and not any(b.calibrated for b in bearings)
-    warnings = [m for m in messages if "UNCALIBRATED" in m]
+    warnings = [m for m in caplog.messages if "UNCALIBRATED" in m]
     assert len(warnings) == 2
     assert str(tmp_path / "radio-42.npy") in warnings[0]
     assert str(tmp_path / "radio-155.npy") in warnings[1]

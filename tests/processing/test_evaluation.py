@@ -5,7 +5,13 @@ import pytest
 
 from wais_ros.core.geometry import quaternion_from_yaw
 from wais_ros.core.measurements import AccessPointEstimate, BearingMeasurement, OdometrySample
-from wais_ros.tools.evaluation.bearings import bearing_errors_deg, bearing_figures, window_fraction
+from wais_ros.core.trajectory import PoseTrajectory
+from wais_ros.tools.evaluation.bearings import (
+    bearing_errors_deg,
+    bearing_figures,
+    true_bearings,
+    window_fraction,
+)
 
 AP = bytes([2, 0, 0, 0, 0, 9])
 
@@ -33,6 +39,23 @@ def test_true_bearings_interpolate_the_pose_and_apply_the_radio_pose():
         b = BearingMeasurement(5 * 10**9, AP, float(expected + np.radians(error_deg)))
         (e,) = bearing_errors_deg([b], _truth(), aps, radio_pose)
         assert e == pytest.approx(abs(error_deg), abs=1e-6)
+
+
+def test_true_bearings_of_unsorted_and_shared_stamps_match_one_by_one():
+    other = bytes([2, 0, 0, 0, 0, 8])
+    aps = [
+        AccessPointEstimate(AP, np.array([5.0, 5.0, 2.0])),
+        AccessPointEstimate(other, np.zeros(3)),
+    ]
+    stamps = [7 * 10**9 + 3, 2 * 10**9, 7 * 10**9 + 3, 5 * 10**9, 11 * 10**9, 2 * 10**9]
+    macs = [AP, other, other, AP, AP, AP]
+    bearings = [BearingMeasurement(t, mac, 0.0) for t, mac in zip(stamps, macs, strict=True)]
+    track = PoseTrajectory.from_samples(_truth())
+    together = true_bearings(bearings, track, aps, [0.2, 0.0, 0.0, 0.0, 0.0, 0.3])
+    alone = [true_bearings([b], _truth(), aps, [0.2, 0.0, 0.0, 0.0, 0.0, 0.3])[0] for b in bearings]
+    assert np.isnan(together[4]) and np.isnan(alone[4])  # after the ground truth ends
+    assert np.array_equal(together, np.array(alone), equal_nan=True)
+    assert together[0] != together[2]  # one stamp, two APs
 
 
 def test_figures_per_ap_overall_and_the_share_of_windows():

@@ -23,7 +23,8 @@ BIN = Path(sys.executable).parent
 @pytest.mark.ros
 def test_node_publishes_bearings_with_quality_and_survives_bad_frames():
     theta = 1.1
-    frames = moving_frames(theta, 30, np.random.default_rng(1), rate_hz=10.0)
+    # reflections weak enough that every window has a dominant path (the default gate, 0.8)
+    frames = moving_frames(theta, 30, np.random.default_rng(1), rate_hz=10.0, reflection_gain=0.3)
     kit = RclpyKit()
     proc = subprocess.Popen(
         [str(BIN / "processing_node"), "--ros-args", "-p", "hop_s:=0.5"],
@@ -50,7 +51,7 @@ def test_node_publishes_bearings_with_quality_and_survives_bad_frames():
                 publisher.publish(bad)
                 nan = dataclasses.replace(frame, csi=frame.csi * np.nan)
                 publisher.publish(wifi_from_frame(kit, nan))
-        while len(qualities) < 5 and time.monotonic() < deadline:
+        while min(len(bearings), len(qualities)) < 5 and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)
     finally:
         node.destroy_node()
@@ -65,7 +66,7 @@ def test_node_publishes_bearings_with_quality_and_survives_bad_frames():
         m = bearing_from_msg(b, q)
         assert abs(np.angle(np.exp(1j * (m.aoa - theta)))) < np.radians(5.0)
         assert q.header.stamp == b.header.stamp and bytes(q.txmac) == bytes(b.txmac)
-        assert 0.25 < q.confidence <= 1.0 and q.n_packets >= 3 and not q.calibrated
+        assert 0.8 <= q.confidence <= 1.0 and q.n_packets >= 3 and not q.calibrated
         assert b.header.frame_id == "wifi_radio" and b.n_rx == 4
     assert "malformed_wifi=1" in out and "nonfinite_csi=1" in out
     assert "UNCALIBRATED" in out

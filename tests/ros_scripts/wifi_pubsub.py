@@ -32,7 +32,7 @@ def expected() -> Wifi:
     msg.bw = 80
     msg.mcs = 9
     msg.rssi = -48
-    msg.fc = 5210
+    msg.fc = 0x88
     msg.seq_num = 4096
     msg.csi_real = rng.standard_normal(n).tolist()
     msg.csi_imag = (rng.standard_normal(n) * 1e-3).tolist()

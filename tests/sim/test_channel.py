@@ -35,7 +35,7 @@ def response_at(ap, rx_xy, antennas_xy, plan, channel=42, bw=80, z=0.0, order=1,
 
 
 def fit_bearing(H: np.ndarray, freqs: np.ndarray, positions: np.ndarray) -> float:
-    """Steering-vector fit written from FACTS.md s.3: a(theta) = exp(+j k (x cos + y sin))."""
+    """Steering-vector fit written from docs/FACTS.md s.3: a(theta) = exp(+j k (x cos + y sin))."""
 
     def power(theta: float) -> float:
         k = 2 * np.pi * freqs[:, None] / C
@@ -142,7 +142,7 @@ def test_reflected_leg_through_another_wall_pays_its_loss():
 
 @pytest.mark.parametrize("bearing_deg", [-80.0, -35.0, 0.0, 20.0, 70.0])
 def test_ula_gives_back_its_bearing_in_its_half_plane(bearing_deg):
-    ula = np.array([[0.0, 0.0], [0.0, -0.026], [0.0, -0.052], [0.0, -0.078]])  # FACTS.md s.3
+    ula = np.array([[0.0, 0.0], [0.0, -0.026], [0.0, -0.052], [0.0, -0.078]])  # docs/FACTS.md s.3
     theta = np.radians(bearing_deg)
     ap = [200.0 * np.cos(theta), 200.0 * np.sin(theta), 0.0]
     _, H = response_at(ap, [0.0, 0.0], ula, empty_plan(), order=0)

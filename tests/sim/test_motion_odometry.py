@@ -6,17 +6,17 @@ import numpy as np
 import pytest
 
 from wais_ros.tools.sim.drift_models import DriftParameters, drift_parameters
-from wais_ros.tools.sim.motion import Trajectory, drive, trapezoid
+from wais_ros.tools.sim.motion import DrivenPath, drive, trapezoid
 from wais_ros.tools.sim.odometry import body_increments, drift, integrate
 from wais_ros.tools.sim.scenario import load_scenario
 
 ZERO = DriftParameters(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-def straight_line(length=100.0, speed=0.5, rate=20.0) -> Trajectory:
+def straight_line(length=100.0, speed=0.5, rate=20.0) -> DrivenPath:
     t = np.arange(0.0, length / speed + 1e-9, 1.0 / rate)
     x = speed * t
-    return Trajectory(
+    return DrivenPath(
         t,
         np.column_stack([x, np.zeros_like(x)]),
         np.zeros_like(t),

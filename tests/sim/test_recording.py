@@ -11,7 +11,7 @@ from wais_ros.core.errors import WaisError
 from wais_ros.core.geometry import yaw_of_quaternion
 from wais_ros.core.measurements import mac_from_str
 from wais_ros.core.messages import aps_from_map, frame_from_wifi, odometry_from_msg
-from wais_ros.core.subcarriers import used_bins
+from wais_ros.core.subcarriers import centre_frequency_hz, used_bins
 from wais_ros.core.time import stamp_to_ns
 from wais_ros.tools.sim import load_scenario, simulate
 from wais_ros.tools.sim.receiver import hardware_phase_offsets
@@ -64,8 +64,12 @@ def test_csi_frames_follow_the_wiros_layout(small):
         1,
         80,
         42,
-        5210,
+        0x88,
     )
+    # fc is the 802.11 frame control (first byte) as WiROS fills it: every frame a QoS data
+    # frame from the AP (type 2, subtype 8), never the centre frequency in MHz
+    assert {f.fc for f in frames} == {0x88}
+    assert {((f.fc >> 2) & 3, f.fc >> 4) for f in frames} == {(2, 8)}
     assert wifi.header.frame_id == "wifi_radio" and wifi.rx_id == "wais"
     ap_ids = {}
     for f in frames:
@@ -202,7 +206,7 @@ def test_recorded_csi_points_at_the_true_ap_through_the_radio_pose(tmp_path, bw)
         radio_xy = t.position[:2] + np.array([c * 0.2 - s * 0.1, s * 0.2 + c * 0.1])
         to_ap = aps[f.txmac][:2] - radio_xy
         expected = np.arctan2(to_ap[1], to_ap[0]) - heading - yaw
-        est = pcab_bearing(f.csi[used_bins(bw), :, 0], positions, f.fc * 1e6)
+        est = pcab_bearing(f.csi[used_bins(bw), :, 0], positions, centre_frequency_hz(f.chan))
         errors.append(abs(np.angle(np.exp(1j * (est - expected)))))
     assert len(errors) > 50  # 2 APs at the default 4 Hz for 8 s
     assert np.degrees(np.median(errors)) < 8.0
@@ -221,7 +225,7 @@ def test_office_and_office_calibrated_differ_only_by_the_hardware_offsets(tmp_pa
 
 
 def test_unwritable_output_is_a_clear_error(tmp_path):
-    with pytest.raises(WaisError, match="cannot write /proc/wais-sim"):
+    with pytest.raises(WaisError, match=r"cannot write (recording )?/proc/wais-sim"):
         simulate("small", 1, "/proc/wais-sim", duration_s=1.0)
     nested = simulate("small", 1, tmp_path / "a" / "b" / "run", ros1=True, duration_s=1.0)
     assert nested.path.is_file()

@@ -12,14 +12,11 @@ from wais_ros.core.errors import ConfigError, WaisError
 from wais_ros.tools.sim.channel import propagation_paths
 from wais_ros.tools.sim.floorplan import FloorPlan
 from wais_ros.tools.sim.motion import drive
-from wais_ros.tools.sim.scenario import (
-    list_scenarios,
-    load_scenario,
-    recording_digest,
-    scenario_dir,
-)
+from wais_ros.tools.sim.scenario import list_scenarios, load_scenario
+from wais_ros.tools.sim.scenario_files import recording_digest, scenario_dir
 
 NAMES = ["office", "office-calibrated", "calibration", "corridor", "small"]
+NAMES += ["uwb-chamber", "uwb-room", "office-uwb"]
 
 
 def test_every_shipped_scenario_loads_and_is_listed():

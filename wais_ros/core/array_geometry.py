@@ -1,4 +1,4 @@
-"""The receive antenna array and its steering convention (FACTS.md section 3).
+"""The receive antenna array and its steering convention (docs/FACTS.md section 3).
 
 Antenna positions ``rx_position`` are a flat list ``x0, y0, x1, y1, ...`` in metres in the radio
 frame, bearings counter-clockwise from +x, pointing to the transmitter. A plane wave from bearing
@@ -39,7 +39,8 @@ def steering_phase(
     """
     theta = np.asarray(theta, dtype=np.float64)[..., None]
     k = 2.0 * np.pi * np.asarray(freq_hz, dtype=np.float64)[..., None] / SPEED_OF_LIGHT
-    return k * (positions[:, 0] * np.cos(theta) + positions[:, 1] * np.sin(theta))
+    phase: np.ndarray = k * (positions[:, 0] * np.cos(theta) + positions[:, 1] * np.sin(theta))
+    return phase
 
 
 def steering_vector(

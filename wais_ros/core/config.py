@@ -7,15 +7,22 @@ into the same dataclass. One params file therefore serves both paths.
 """
 
 import dataclasses
+import difflib
+import logging
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import yaml
 
 from wais_ros.core.errors import ConfigError
 
 T = TypeVar("T")
+
+_log = logging.getLogger(__name__)
+
+#: the node names a params file's sections address (the last part of a namespaced name)
+NODE_NAMES = ("csi_node", "processing_node", "wifi_graph_node", "uwb_node")
 
 _DESCRIPTION = "description"
 
@@ -29,7 +36,7 @@ def param(default: Any, description: str, item: type | None = None) -> Any:
     List parameters name their item type (``item=float``) so that an empty default still
     declares a typed ROS parameter.
     """
-    metadata = {_DESCRIPTION: description}
+    metadata: dict[str, str | type] = {_DESCRIPTION: description}
     if isinstance(default, list):
         if item is None:
             raise TypeError("list parameters need item=")
@@ -74,8 +81,9 @@ def _coerce(spec: ParameterSpec, value: Any) -> Any:
             if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
                 raise ConfigError(f"parameter '{spec.name}' must be a list of numbers")
             return [float(v) for v in value]
-        if not all(isinstance(v, spec.item) and not isinstance(v, bool) for v in value):
-            raise ConfigError(f"parameter '{spec.name}' must be a list of {spec.item.__name__}")
+        item = cast(type, spec.item)  # every list spec has one: param() requires it
+        if not all(isinstance(v, item) and not isinstance(v, bool) for v in value):
+            raise ConfigError(f"parameter '{spec.name}' must be a list of {item.__name__}")
         return list(value)
     if isinstance(value, kind) and not (kind is int and isinstance(value, bool)):
         return value
@@ -87,8 +95,45 @@ def config_from_mapping(cls: type[T], values: Mapping[str, Any]) -> T:
     specs = {s.name: s for s in parameter_specs(cls)}
     unknown = sorted(set(values) - set(specs) - {"use_sim_time"})
     if unknown:
-        raise ConfigError(f"unknown parameter(s) for {cls.__name__}: {', '.join(unknown)}")
+        named = [_with_suggestion(name, list(specs)) for name in unknown]
+        raise ConfigError(f"unknown parameter(s) for {cls.__name__}: {', '.join(named)}")
     return cls(**{k: _coerce(specs[k], v) for k, v in values.items() if k in specs})
+
+
+def _with_suggestion(name: str, known: list[str]) -> str:
+    close = difflib.get_close_matches(name, known, n=1)
+    return f"{name} (did you mean {close[0]}?)" if close else name
+
+
+_warned_sections: set[tuple[str, str]] = set()
+
+
+def _warn_unknown_sections(path: Path, document: dict[Any, Any]) -> None:
+    """Warn once per file and section about a section that addresses no node of the suite
+    (a misspelled ``wifi_graph_nod:`` would otherwise leave that node at its defaults)."""
+    for key in document:
+        name = str(key).rstrip("/").rsplit("/", 1)[-1]
+        if key == "/**" or name in NODE_NAMES or (str(path), str(key)) in _warned_sections:
+            continue
+        _warned_sections.add((str(path), str(key)))
+        hint = _with_suggestion(str(key), list(NODE_NAMES)).removeprefix(str(key))
+        _log.warning(
+            "params file %s: section '%s' is for no node of the suite, ignored%s",
+            path,
+            key,
+            hint,
+        )
+
+
+def warn_unknown_sections(path: str | Path) -> None:
+    """The warnings :func:`read_params_file` gives about sections for no node, for a node that
+    rclpy gave the file to (a file that cannot be read is rclpy's to refuse)."""
+    try:
+        document = yaml.safe_load(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return
+    if isinstance(document, dict):
+        _warn_unknown_sections(Path(path), document)
 
 
 def read_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
@@ -98,10 +143,13 @@ def read_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
         document = yaml.safe_load(path.read_text()) or {}
     except FileNotFoundError:
         raise ConfigError(f"params file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read params file {path}: {exc}") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"params file {path} is not valid YAML: {exc}") from None
     if not isinstance(document, dict):
         raise ConfigError(f"params file {path} must map node names to ros__parameters")
+    _warn_unknown_sections(path, document)
     merged: dict[str, Any] = {}
     for key in ("/**", node_name, f"/{node_name}"):
         section = document.get(key)

@@ -5,6 +5,8 @@ Plain numpy (no scipy.spatial.transform): importing it costs a node ~35 MB of me
 few lines of quaternion algebra.
 """
 
+from typing import overload
+
 import numpy as np
 
 
@@ -91,8 +93,12 @@ def invert(T: np.ndarray) -> np.ndarray:
     return inv
 
 
+@overload
+def wrap_angle(angle: float) -> float: ...
+@overload
+def wrap_angle(angle: np.ndarray) -> np.ndarray: ...
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
-    """Angle(s) wrapped into (-pi, pi]."""
+    """Angle(s) wrapped into (-pi, pi]: a float for a scalar, else an array of the same shape."""
     wrapped = np.pi - np.mod(np.pi - np.asarray(angle, dtype=np.float64), 2.0 * np.pi)
     return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
 

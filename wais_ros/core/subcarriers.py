@@ -1,4 +1,4 @@
-"""Wi-Fi OFDM subcarriers: which raw FFT bins carry CSI, and at what frequency (FACTS.md s.3).
+"""Wi-Fi OFDM subcarriers: which raw FFT bins carry CSI, and at what frequency (docs/FACTS.md s.3).
 
 ``Wifi`` messages carry ``n_sub = 3.2 * bw`` raw bins, fft-shifted (index 0 is the most negative
 subcarrier); of those, WiROS uses the subcarriers below and leaves the others (guards, DC,

@@ -1,4 +1,4 @@
-"""Time is a ROS stamp in integer nanoseconds until the maths needs seconds (DESIGN.md)."""
+"""Time is a ROS stamp in integer nanoseconds until maths needs seconds (docs/ARCHITECTURE.md)."""
 
 from typing import Any
 

@@ -2,7 +2,8 @@
 
 Simulates ``office`` (uncalibrated radio, VIO odometry) and its ``calibration`` run, calibrates
 the radio, runs the pipeline, evaluates it against the ground truth, compares the bearing
-algorithms on the same CSI, prints every figure beside the WAIS paper's, and writes the plots.
+algorithms on the same CSI, prints every figure beside the WAIS paper's, and writes the plots;
+then the UWB paper's anechoic chamber (``uwb-chamber``): our range beside the paper's, a CIR plot.
 """
 
 import resource
@@ -114,9 +115,62 @@ def demo(
     peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     cores = (summary.bearing_cpu_s + summary.graph_cpu_s) / max(summary.recording_s, 1e-9)
     _print_table(figures, bearing_rows, summary, cores, peak_rss_mb)
-    print(f"\nplots: {plots}/trajectories.png, error_over_time.png, bearing_cdf.png")
+    _uwb_chamber(out_dir, plots, seed)
+    _uwb_room(out_dir, plots, seed)
+    print(
+        f"\nplots: {plots}/trajectories.png, error_over_time.png, bearing_cdf.png, uwb_cir.png, "
+        "uwb_track.png"
+    )
     print(f"demo finished in {time.perf_counter() - start:.0f} s; everything is in {out_dir}")
     return 0
+
+
+def _uwb_chamber(out_dir: Path, plots: Path, seed: int) -> None:
+    """UWB: the paper's anechoic chamber simulated, our CIR processing's range beside the
+    paper's (Section IV-A), and one CIR plotted with the paths found in it."""
+    from wais_ros.tools.evaluation.uwb import PAPER_CHAMBER, chamber_figures, chamber_rows
+    from wais_ros.tools.evaluation.uwb_plots import plot_cir
+    from wais_ros.tools.uwb_run import process_recording
+
+    chamber = out_dir / "uwb-chamber"
+    _call(["sim", "--scenario", "uwb-chamber", "--seed", seed, "--out", chamber])
+    cirs = process_recording(chamber, chamber / "params.yaml").cirs
+    plot_cir(plots / "uwb_cir.png", cirs[0], "uwb-chamber: the direct path and the metal panel")
+    print(
+        f"\nUWB CHAMBER (paper IV-A: anchor-tag {PAPER_CHAMBER['range_m']:.3f} m; "
+        f"range = {PAPER_CHAMBER['panel_path_m']:.3f} m via the panel - excess)"
+    )
+    print(f"{'method':<40}{'TDoA':>11}{'excess (m)':>12}{'range (m)':>11}{'error (cm)':>12}")
+    print("-" * 86)
+    for method, tdoa, excess, estimate, error in chamber_rows(chamber_figures(cirs)):
+        print(f"{method:<40}{tdoa:>11}{excess:>12}{estimate:>11}{error:>12}")
+
+
+def _uwb_room(out_dir: Path, plots: Path, seed: int) -> None:
+    """UWB: the paper's room (IV-B) simulated, the tag tracked and the walls mapped by
+    uwb_node's back end, one line beside the paper's figures and the track plotted."""
+    from wais_ros.core.bags.io import read_messages
+    from wais_ros.core.messages import odometry_from_msg
+    from wais_ros.tools.evaluation.uwb import uwb_ate, uwb_truth, wall_errors, walls_from_msg
+    from wais_ros.tools.evaluation.uwb_plots import plot_uwb_track
+
+    room = out_dir / "uwb-room"
+    _call(["sim", "--scenario", "uwb-room", "--seed", seed, "--out", room])
+    run = out_dir / "uwb-room-run"
+    _call(["run", room, "--params", room / "params.yaml", "--out", run])
+    tracked = [odometry_from_msg(m.msg) for m in read_messages(run, ["/uwb/pose"])]
+    mapped = [walls_from_msg(m.msg) for m in read_messages(run, ["/uwb/walls"])][-1]
+    truth = [odometry_from_msg(m.msg) for m in read_messages(room, ["/ground_truth"])]
+    true_walls = walls_from_msg(next(iter(read_messages(room, ["/ground_truth/walls"]))).msg)
+    anchors, tag_pose = uwb_truth(room / "params.yaml")
+    ate = uwb_ate(tracked, truth, tag_pose)
+    walls = wall_errors(mapped, true_walls)
+    plot_uwb_track(plots / "uwb_track.png", tracked, truth, tag_pose, true_walls, mapped, anchors)
+    print(
+        f"\nUWB ROOM (paper IV-B): tag track median {100 * ate['uwb_ate_median_m']:.1f} cm "
+        f"(paper < 15 cm); walls {walls['walls_found']}/{walls['walls_true']} mapped, median "
+        f"{100 * (walls['wall_error_median_m'] or float('nan')):.1f} cm off (paper < 2 m)"
+    )
 
 
 def _print_table(figures, bearing_rows, summary, cores, peak_rss_mb) -> None:

@@ -1,33 +1,110 @@
 """``wais launch``: the three nodes as processes (or one composed process) with one params file.
 
-A small process supervisor in the spirit of ``ros2 launch``: SIGINT/SIGTERM are forwarded to
-every node; when one node dies the others are stopped and the exit status says which died.
+A small process supervisor in the spirit of ``ros2 launch``: SIGINT/SIGTERM/SIGHUP are
+forwarded to every node (as one SIGINT); when one node dies the others are stopped and the exit
+status says which died. The nodes run in a process group of their own, so that a terminal's
+Ctrl-C reaches them once, through the launcher, and they die with it if it is killed (Linux's
+parent-death signal): no node outlives its launcher holding the UDP port.
 """
 
+import ctypes
+import os
 import signal
 import subprocess
 import sys
 import time
 from collections.abc import Callable
+from importlib import import_module
 from pathlib import Path
 
-from wais_ros.core.config import read_params_file
+from ament_index_python.packages import get_package_prefix
+
+from wais_ros.core.config import parameter_specs, read_params_file
 from wais_ros.core.errors import WaisError
 from wais_ros.tools.resources import ResourceSampler
 
 NODES = ("csi_node", "processing_node", "wifi_graph_node")
 STOP_TIMEOUT_S = 15.0
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+_PR_SET_PDEATHSIG = 1
+#: node -> (module, class) of its config dataclass
+_CONFIGS = {
+    "csi_node": ("csi_node.config", "CsiConfig"),
+    "processing_node": ("processing_node.config", "ProcessingConfig"),
+    "wifi_graph_node": ("wifi_graph_node.config", "GraphConfig"),
+}
+#: parameters rclpy declares on every node
+_ROS_PARAMETERS = {"use_sim_time", "start_type_description_service"}
+
+
+def _die_with(parent: int) -> Callable[[], None]:
+    """A ``preexec_fn``: the child gets SIGINT (a clean stop) when the launcher dies."""
+
+    def set_parent_death_signal() -> None:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGINT)
+        if os.getppid() != parent:  # the launcher died before the call took effect
+            os._exit(1)
+
+    return set_parent_death_signal
+
+
+def executables_dir() -> Path:
+    """Where the node executables are: ``lib/wais_ros`` of the ament prefix that holds this
+    package (a colcon install, where ``ros2 run`` finds them), else beside the interpreter (pip).
+    """
+    beside_python = Path(sys.executable).parent
+    try:
+        lib = Path(get_package_prefix("wais_ros")) / "lib" / "wais_ros"
+    except (LookupError, OSError):  # in no prefix on AMENT_PREFIX_PATH, or that is unset
+        return beside_python
+    # A pip install (not editable) registers the package in the environment's ament index too,
+    # with its scripts beside the interpreter.
+    return lib if lib.is_dir() else beside_python
+
+
+def _declared(node: str) -> set[str]:
+    """The parameter names ``node``'s config declares (the tools may know every node)."""
+    module, cls = _CONFIGS[node]
+    return {spec.name for spec in parameter_specs(getattr(import_module(module), cls))}
+
+
+def route_overrides(nodes: list[str], ros_args: list[str]) -> list[str]:
+    """``-p NAME:=VALUE`` for the nodes that declare NAME, as ``-p NODE:NAME:=VALUE`` each.
+
+    A node refuses a parameter it does not declare (a misspelling must not pass silently), so an
+    override given once to the whole launch goes to the nodes it is meant for. rclpy's own
+    parameters (``use_sim_time``, ``qos_overrides.*``) and node-targeted ones pass unchanged;
+    WaisError if no node declares the name.
+    """
+    routed: list[str] = []
+    args = iter(ros_args)
+    for arg in args:
+        if arg not in ("-p", "--param"):
+            routed.append(arg)
+            continue
+        rule = next(args, "")
+        name = rule.split(":=", 1)[0]
+        if ":" in name or name in _ROS_PARAMETERS or name.startswith("qos_overrides."):
+            routed += [arg, rule]
+            continue
+        owners = [node for node in nodes if name in _declared(node)]
+        if not owners:
+            raise WaisError(f"no node of this launch ({', '.join(nodes)}) has parameter '{name}'")
+        for node in owners:
+            routed += [arg, f"{node}:{rule}"]
+    return routed
 
 
 def node_commands(
     params: Path, nodes: list[str], composed: bool, ros_args: list[str]
 ) -> dict[str, list[str]]:
     """``{name: argv}`` of the processes to start."""
-    bin_dir = Path(sys.executable).parent
-    tail = ["--ros-args", "--params-file", str(params), *ros_args]
+    tail = ["--ros-args", "--params-file", str(params), *route_overrides(nodes, ros_args)]
     if composed:
         argv = [sys.executable, "-m", "wais_ros.tools.ros.entry", "composed", *nodes, *tail]
         return {"composed": argv}
+    bin_dir = executables_dir()
     return {name: [str(bin_dir / name), *tail] for name in nodes}
 
 
@@ -72,8 +149,11 @@ def launch(
         nonlocal stopping
         stopping = True
 
-    previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    procs = {name: subprocess.Popen(argv) for name, argv in commands.items()}
+    previous = {s: signal.signal(s, request_stop) for s in STOP_SIGNALS}
+    procs = {
+        name: subprocess.Popen(argv, process_group=0, preexec_fn=_die_with(os.getpid()))
+        for name, argv in commands.items()
+    }
     log(f"started {', '.join(f'{n} (pid {p.pid})' for n, p in procs.items())}")
     sampler = ResourceSampler({n: p.pid for n, p in procs.items()}) if resources else None
     next_sample = time.monotonic() + 1.0
@@ -95,7 +175,9 @@ def launch(
             signal.signal(sig, handler)
         if sampler is not None:
             sampler.trace.save(resources)
-    failed = {n: p.returncode for n, p in procs.items() if p.returncode != 0}
+    # A node ended by the SIGINT it was sent (before it had set up its own handling) stopped
+    # as asked.
+    failed = {n: p.returncode for n, p in procs.items() if p.returncode not in (0, -signal.SIGINT)}
     for name, status in failed.items():
         log(f"{name} stopped with status {status}")
     return 1 if failed else 0

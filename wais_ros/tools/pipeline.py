@@ -16,11 +16,12 @@ from tqdm import tqdm
 
 from processing_node.config import ProcessingConfig
 from processing_node.estimator import BearingEstimator
-from wais_ros.core.bags.io import BagWriter, read_messages, topics_of
+from wais_ros.core import topics
+from wais_ros.core.bags.io import BagWriter, read_messages, recording_fingerprint, topics_of
 from wais_ros.core.bags.kit import RosbagsKit
 from wais_ros.core.config import load_config
 from wais_ros.core.errors import WaisError
-from wais_ros.core.measurements import BearingMeasurement, CsiFrame
+from wais_ros.core.measurements import BearingMeasurement, CsiFrame, OdometrySample
 from wais_ros.core.messages import (
     ap_map_msg,
     bearing_from_msg,
@@ -33,9 +34,14 @@ from wais_ros.core.messages import (
     tf_msg,
 )
 from wais_ros.core.time import NS_PER_S
+from wais_ros.core.topics import Root
+from wais_ros.core.uwb import UwbRangeMeasurement
+from wais_ros.tools.outputs import write_text_output
+from wais_ros.tools.uwb_run import UwbChain
 from wifi_graph_node.batch import batch_optimum
 from wifi_graph_node.config import GraphConfig
 from wifi_graph_node.graph import WifiGraph
+from wifi_graph_node.range_only import RandomWalkOdometry
 
 #: How often (recording time) the smoothed path and the AP map are written.
 SNAPSHOT_PERIOD_NS = 5 * NS_PER_S
@@ -60,9 +66,13 @@ class RunSummary:
     graph_cpu_s: float = 0.0
     batch_cpu_s: float = 0.0
     #: the topic the bearings came from: CSI computed here, or recorded bearings
-    bearings_from: str = "/csi"
+    bearings_from: str = Root.CSI
     hop_s: float = 0.5
+    #: ranges written to /uwb/range (with their CIR's paths when the recording has CIRs)
+    uwb_ranges: int = 0
     counters: dict[str, dict[str, int]] = field(default_factory=dict)
+    #: the input recording's :func:`recording_fingerprint` (wais eval checks its reference)
+    input_fingerprint: str = ""
 
     @property
     def speedup(self) -> float:
@@ -77,33 +87,33 @@ class _Outputs:
         self.writer, self.kit, self.config = writer, RosbagsKit(), graph_config
 
     def bearing(self, b: BearingMeasurement) -> None:
-        self.writer.write("/bearing", "rf_msgs/msg/Bearing", b.stamp_ns, bearing_msg(self.kit, b))
+        self.writer.write(Root.BEARING, "rf_msgs/msg/Bearing", b.stamp_ns, bearing_msg(self.kit, b))
         quality = bearing_quality_msg(self.kit, b)
-        self.writer.write("/bearing/quality", "rf_msgs/msg/BearingQuality", b.stamp_ns, quality)
+        self.writer.write(Root.BEARING_QUALITY, "rf_msgs/msg/BearingQuality", b.stamp_ns, quality)
 
     def corrected(self, graph: WifiGraph, corrected, stamp_ns: int) -> None:
         self.writer.write(
-            "/wais/odometry", "nav_msgs/msg/Odometry", stamp_ns, odometry_msg(self.kit, corrected)
+            Root.WAIS_ODOMETRY, "nav_msgs/msg/Odometry", stamp_ns, odometry_msg(self.kit, corrected)
         )
         tf = tf_msg(self.kit, [graph.map_to_odom(stamp_ns)])
-        self.writer.write("/tf", "tf2_msgs/msg/TFMessage", stamp_ns, tf)
+        self.writer.write(Root.TF, "tf2_msgs/msg/TFMessage", stamp_ns, tf)
 
     def batch(self, graph: WifiGraph, stamp_ns: int) -> None:
         """The batch optimum over the whole graph, for comparison (not a real-time output)."""
         result = batch_optimum(graph)
         path = path_msg(self.kit, stamp_ns, self.config.map_frame, result.path)
-        self.writer.write("/wais/batch/path", "nav_msgs/msg/Path", stamp_ns, path)
+        self.writer.write(Root.WAIS_BATCH_PATH, "nav_msgs/msg/Path", stamp_ns, path)
 
     def snapshot(self, graph: WifiGraph, stamp_ns: int) -> None:
         frame = self.config.map_frame
         self.writer.write(
-            "/wais/path",
+            Root.WAIS_PATH,
             "nav_msgs/msg/Path",
             stamp_ns,
             path_msg(self.kit, stamp_ns, frame, graph.path()),
         )
         aps = ap_map_msg(self.kit, stamp_ns, frame, graph.access_points())
-        self.writer.write("/wais/access_points", "rf_msgs/msg/AccessPointMap", stamp_ns, aps)
+        self.writer.write(Root.ACCESS_POINTS, "rf_msgs/msg/AccessPointMap", stamp_ns, aps)
 
 
 class _ChunkedEstimator:
@@ -142,12 +152,20 @@ class _Chain:
     def __init__(self, estimator: BearingEstimator, graph: WifiGraph, outputs: _Outputs) -> None:
         self.csi_chunks, self.graph, self.outputs = _ChunkedEstimator(estimator), graph, outputs
         self.summary = RunSummary(hop_s=estimator.config.hop_s)
+        #: False for a recording without odometry: bearings are written, nothing is fused
+        self.fuse = True
         self.next_snapshot: int | None = None
 
     def odometry(self, msg: Any) -> None:
+        self.odometry_sample(odometry_from_msg(msg))
+
+    def odometry_sample(self, o: OdometrySample | None) -> None:
+        """One odometry message (recorded, or range-only's stand-in; None: none)."""
+        if o is None:
+            return
         self.summary.odometry += 1
         t0 = time.process_time()
-        corrected = self.graph.add_odometry(odometry_from_msg(msg))
+        corrected = self.graph.add_odometry(o)
         self.summary.graph_cpu_s += time.process_time() - t0
         if corrected is None:
             return
@@ -156,6 +174,14 @@ class _Chain:
         if self.next_snapshot is None or corrected.stamp_ns >= self.next_snapshot:
             self.outputs.snapshot(self.graph, corrected.stamp_ns)
             self.next_snapshot = corrected.stamp_ns + SNAPSHOT_PERIOD_NS
+
+    def uwb_range(self, r: UwbRangeMeasurement | None) -> None:
+        """A range uwb_node's chain made (None: a CIR, or a dropped range) into the graph."""
+        if r is None:
+            return
+        t0 = time.process_time()
+        self.graph.add_range(r)
+        self.summary.graph_cpu_s += time.process_time() - t0
 
     def csi(self, msg: Any) -> None:
         self.summary.frames += 1
@@ -180,6 +206,8 @@ class _Chain:
             self.summary.bearings += 1
             if write:
                 self.outputs.bearing(b)
+            if not self.fuse:
+                continue
             t0 = time.process_time()
             self.graph.add_bearing(b)
             self.summary.graph_cpu_s += time.process_time() - t0
@@ -204,43 +232,73 @@ def run_pipeline(
     # the batch optimum needs every factor; the real-time estimate is the same either way
     graph_config = replace(graph_config, batch_history=batch)
     available = topics_of(bag)
-    csi_topic, odom_topic = processing_config.csi_topic, graph_config.odom_topic
-    if odom_topic not in available:
-        raise WaisError(f"{bag} has no odometry on {odom_topic} (it has: {', '.join(available)})")
-    bearing_topics = [t for t in (graph_config.bearing_topic, "/aoa") if t in available]
+    # a recording names its topics resolved in the root namespace
+    csi_topic = topics.absolute(processing_config.csi_topic)
+    odom_topic = topics.absolute(graph_config.odom_topic)
+    fuse = odom_topic in available
+    has_uwb = "/uwb/range" in available
+    walk = None
+    if not fuse and has_uwb:
+        log(f"{bag} has no odometry: UWB ranges alone, a random walk between keyframes")
+        walk = RandomWalkOdometry(
+            graph_config.range_only_walk, graph_config.odom_frame, graph_config.base_frame
+        )
+        fuse = True
+    if not fuse:
+        if csi_topic not in available:
+            raise WaisError(
+                f"{bag} has no odometry on {odom_topic} and no CSI on {csi_topic} "
+                f"(it has: {', '.join(available)})"
+            )
+        log(f"{bag} has no odometry on {odom_topic}: bearings only (/bearing), no graph")
+    recorded = (topics.absolute(graph_config.bearing_topic), Root.AOA)
+    bearing_topics = [t for t in recorded if t in available]
     if csi_topic in available:
         bearing_input = csi_topic
     elif bearing_topics:
         bearing_input = bearing_topics[0]
         log(f"{bag} has no {csi_topic}: using its recorded bearings on {bearing_input}")
+    elif has_uwb:
+        bearing_input = ""
+        log(f"{bag} has no Wi-Fi: UWB ranges and odometry only")
     else:
-        raise WaisError(f"{bag} has neither CSI on {csi_topic} nor bearings to use")
+        raise WaisError(f"{bag} has neither CSI on {csi_topic} nor bearings nor UWB ranges")
 
-    estimator = BearingEstimator(processing_config, log=log)
-    graph = WifiGraph(graph_config, log=log)
+    estimator = BearingEstimator(processing_config)
+    graph = WifiGraph(graph_config)
     wall0 = time.perf_counter()
     first = last = None
     with BagWriter(out, storage) as writer:
         outputs = _Outputs(writer, graph_config)
         chain = _Chain(estimator, graph, outputs)
+        chain.fuse = fuse
         summary = chain.summary
         summary.bearings_from = bearing_input
-        messages = read_messages(bag, [bearing_input, odom_topic])
+        uwb = UwbChain(params, bag, writer) if has_uwb else None
+        uwb_topics = uwb.topics if uwb is not None else []
+        wanted = [t for t in (bearing_input, odom_topic, *uwb_topics) if t in available]
+        messages = read_messages(bag, wanted)
         for m in tqdm(messages, desc="wais run", unit="msg", disable=not progress):
             first = m.stamp_ns if first is None else first
             last = m.stamp_ns
             chain.flush_if_due(m.stamp_ns)
             if m.topic == odom_topic:
                 chain.odometry(m.msg)
+            elif m.topic in uwb_topics:
+                chain.uwb_range(uwb.message(m.topic, m.msg))
+                if walk is not None:
+                    chain.odometry_sample(walk.at(m.stamp_ns))
             elif m.topic == csi_topic:
                 chain.csi(m.msg)
             else:
                 chain.recorded_bearing(m.msg)
         chain.flush()
-        if last is not None:
+        if uwb is not None and last is not None:
+            uwb.finish(last)
+        if last is not None and fuse:
             outputs.snapshot(graph, last)
         summary.wall_s = time.perf_counter() - wall0  # the real-time pipeline, without the batch
-        if last is not None and batch:
+        if last is not None and batch and fuse:
             t0 = time.process_time()
             outputs.batch(graph, last)
             summary.batch_cpu_s = time.process_time() - t0
@@ -249,7 +307,13 @@ def run_pipeline(
         "processing_node": estimator.counters.snapshot(),
         "wifi_graph_node": graph.counters.snapshot(),
     }
-    (Path(out) / SUMMARY_FILE).write_text(json.dumps(asdict(summary), indent=2) + "\n")
+    if uwb is not None:
+        summary.uwb_ranges = uwb.ranges
+        summary.counters["uwb_node"] = uwb.ingest.snapshot()
+    summary.input_fingerprint = recording_fingerprint(bag)
+    write_text_output(
+        Path(out) / SUMMARY_FILE, json.dumps(asdict(summary), indent=2) + "\n", "run summary"
+    )
     return summary
 
 
@@ -261,10 +325,10 @@ def estimate_bearings(
     For comparing bearing algorithms on the same CSI without running the graph; frames are
     handed over in the same chunks as in :func:`run_pipeline`.
     """
-    chunks = _ChunkedEstimator(BearingEstimator(config, log=lambda _: None))
+    chunks = _ChunkedEstimator(BearingEstimator(config))
     bearings: list[BearingMeasurement] = []
     frames, first = 0, None
-    for m in read_messages(bag, [config.csi_topic]):
+    for m in read_messages(bag, [topics.absolute(config.csi_topic)]):
         first = m.stamp_ns if first is None else first
         if duration_s is not None and m.stamp_ns - first > duration_s * NS_PER_S:
             break
@@ -280,4 +344,7 @@ def read_summary(out: str | Path) -> RunSummary | None:
     path = Path(out) / SUMMARY_FILE
     if not path.exists():
         return None
-    return RunSummary(**json.loads(path.read_text()))
+    try:
+        return RunSummary(**json.loads(path.read_text()))
+    except (OSError, ValueError, TypeError) as exc:
+        raise WaisError(f"{path} is not the summary of a run: {exc}") from None

@@ -10,6 +10,8 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from wais_ros.tools.outputs import write_text_output
+
 _TICKS = os.sysconf("SC_CLK_TCK")
 _PAGE = os.sysconf("SC_PAGE_SIZE")
 
@@ -41,7 +43,7 @@ class ResourceTrace:
     rss_mb: dict[str, list[float]] = field(default_factory=dict)
 
     def save(self, path: str | Path) -> None:
-        Path(path).write_text(json.dumps(asdict(self)) + "\n")
+        write_text_output(path, json.dumps(asdict(self)) + "\n", "resource trace")
 
     @classmethod
     def load(cls, path: str | Path) -> "ResourceTrace":

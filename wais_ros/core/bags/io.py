@@ -1,20 +1,47 @@
 """Open recordings for reading and write rosbag2 recordings, with errors a user can act on."""
 
+import hashlib
+import shutil
+import sqlite3
+import struct
 from collections.abc import Iterable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from types import TracebackType
 from typing import Any, NamedTuple
 
-from rosbags.highlevel import AnyReader
+from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.interfaces import Connection
+from rosbags.rosbag1 import ReaderError as Ros1ReaderError
 from rosbags.rosbag1 import Writer as Ros1Writer
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag1 import WriterError as Ros1WriterError
+from rosbags.rosbag2 import ReaderError, StoragePlugin, Writer, WriterError
+from rosbags.serde import SerdeError
+from rosbags.typesys import TypesysError
 from rosbags.typesys.store import Typestore
 
 from wais_ros.core.bags.types import ros1_typestore, ros2_typestore
 from wais_ros.core.errors import WaisError
 
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
+
+#: What a missing, damaged or foreign recording raises: rosbags' own errors, the file system's,
+#: and the two a damaged byte gives in rosbags' decoders (lengths, strings). Anything else is a
+#: bug and surfaces as itself.
+READ_ERRORS = (
+    AnyReaderError,
+    ReaderError,
+    Ros1ReaderError,
+    SerdeError,
+    TypesysError,
+    OSError,
+    struct.error,
+    UnicodeDecodeError,
+)
+WRITE_ERRORS = (WriterError, Ros1WriterError, SerdeError, TypesysError, OSError)
+#: The file a rosbag2 recording holds while it is written, removed once it is complete.
+INCOMPLETE = "INCOMPLETE"
+FINGERPRINT_BYTES = 8 << 20
 
 
 class BagMessage(NamedTuple):
@@ -37,22 +64,38 @@ def _reader_path(path: Path) -> Path:
     return path
 
 
+def is_incomplete(path: Path) -> bool:
+    """A rosbag2 recording whose writer never finished: the marker left, or data without
+    ``metadata.yaml`` (a recorder killed before it was made, by another tool than ours)."""
+    if path.is_file() and path.suffix == ".mcap":
+        return not (path.parent / "metadata.yaml").exists()
+    if not path.is_dir():
+        return False
+    data = [*path.glob("*.mcap"), *path.glob("*.db3")]
+    return (path / INCOMPLETE).exists() or (bool(data) and not (path / "metadata.yaml").exists())
+
+
 @contextmanager
 def _open(path: str | Path) -> Iterator[AnyReader]:
-    """A reader of a rosbag2 or ROS 1 recording; every failure a WaisError naming the file."""
+    """A reader of a rosbag2 or ROS 1 recording; a damaged file is a WaisError naming it."""
     path = _reader_path(Path(path))
     if not path.exists():
         raise WaisError(f"recording not found: {path}")
+    if is_incomplete(path):
+        raise WaisError(
+            f"{path} is an unfinished recording (its writer was killed or ran out of disk); "
+            f"`wais recover {path}` rewrites what it holds as a complete one"
+        )
     try:
         with AnyReader([path], default_typestore=ros2_typestore()) as reader:
             yield reader
-    except WaisError:
-        raise
-    except Exception as exc:  # rosbags raises several unrelated types for damaged files
+    except READ_ERRORS as exc:
         raise WaisError(f"cannot read recording {path}: {exc}") from exc
 
 
-def _connections(reader: AnyReader, path: str | Path, topics: Iterable[str] | None) -> list:
+def _connections(
+    reader: AnyReader, path: str | Path, topics: Iterable[str] | None
+) -> list[Connection]:
     """The reader's connections on ``topics`` (all when None); WaisError if none of them."""
     if topics is None:
         return list(reader.connections)
@@ -90,6 +133,31 @@ def read_raw(
             yield conn.topic, conn.msgtype, stamp, bytes(raw)
 
 
+def recording_fingerprint(path: str | Path) -> str:
+    """What tells recordings apart, cheaply: each data file's size and its first and last
+    ``FINGERPRINT_BYTES`` (not its name: a copy is the same recording). A run keeps its input's,
+    so that ``wais eval`` can tell that a reference is the recording the run read."""
+    path = _reader_path(Path(path))
+    if not path.exists():
+        raise WaisError(f"recording not found: {path}")
+    if path.is_dir():
+        files = sorted(f for f in path.iterdir() if f.suffix in (".mcap", ".db3", ".zstd"))
+    else:
+        files = [path]
+    digest = hashlib.sha256()
+    try:
+        for file in files:
+            size = file.stat().st_size
+            digest.update(f"{file.suffix} {size}\n".encode())
+            with file.open("rb") as stream:
+                digest.update(stream.read(FINGERPRINT_BYTES))
+                stream.seek(max(FINGERPRINT_BYTES, size - FINGERPRINT_BYTES))
+                digest.update(stream.read())
+    except OSError as exc:
+        raise WaisError(f"cannot read recording {path}: {exc}") from exc
+    return digest.hexdigest()[:16]
+
+
 def topics_of(path: str | Path) -> dict[str, str]:
     """``{topic: msgtype}`` of a recording."""
     with _open(path) as reader:
@@ -102,26 +170,50 @@ class BagWriter:
     ``write(topic, msgtype, stamp_ns, msg)`` serialises a rosbags message; ``write_raw`` takes
     serialised bytes. Connections are made on first use of a topic. :class:`Ros1BagWriter`
     writes a ROS 1 ``.bag`` the same way.
+
+    Nothing half-written passes for complete: while it is written the recording holds an
+    ``INCOMPLETE`` marker (readers refuse it) and ``metadata.yaml`` comes only with a clean
+    close. A failed write is a WaisError; leaving the block with an error removes the output,
+    or with ``keep_partial`` (a live recording: what came is worth keeping) leaves it marked,
+    for ``wais recover``.
     """
 
     def __init__(
-        self, path: str | Path, storage: str = "mcap", store: Typestore | None = None
+        self,
+        path: str | Path,
+        storage: str = "mcap",
+        store: Typestore | None = None,
+        keep_partial: bool = False,
     ) -> None:
         if storage not in STORAGES:
             raise WaisError(f"unknown storage '{storage}' (use mcap or sqlite3)")
         self._start(path, store or ros2_typestore())
-        self._writer = Writer(self.path, version=8, storage_plugin=STORAGES[storage])
+        self.keep_partial = keep_partial
+        self._writer: Writer | Ros1Writer = Writer(
+            self.path, version=8, storage_plugin=STORAGES[storage]
+        )
 
     def _start(self, path: str | Path, store: Typestore) -> None:
         self.path = Path(path)
-        if self.path.exists():
-            raise WaisError(f"output already exists: {self.path}")
+        if self.path.exists() or self.path.is_symlink():
+            unfinished = " (an unfinished recording: remove it first)" * is_incomplete(self.path)
+            raise WaisError(f"output already exists: {self.path}{unfinished}")
         self.store = store
         self._connections: dict[str, Any] = {}
         self.counts: dict[str, int] = {}
+        self.keep_partial = False
+
+    def _fail(self, exc: BaseException) -> WaisError:
+        return WaisError(f"cannot write recording {self.path}: {exc}")
 
     def __enter__(self) -> "BagWriter":
-        self._writer.open()
+        try:
+            self._writer.open()
+            if self.path.is_dir():
+                (self.path / INCOMPLETE).write_text("being written, or its writer failed\n")
+        except WRITE_ERRORS as exc:
+            self._abort()
+            raise self._fail(exc) from exc
         return self
 
     def __exit__(
@@ -130,17 +222,45 @@ class BagWriter:
         exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None:
-        self._writer.close()
+        if exc_type is not None:
+            self._abort()
+            return
+        try:
+            self._writer.close()
+            if self.path.is_dir():
+                (self.path / INCOMPLETE).unlink()
+        except WRITE_ERRORS as error:
+            self._abort()
+            raise self._fail(error) from error
 
-    def write_raw(self, topic: str, msgtype: str, stamp_ns: int, data: bytes) -> None:
-        conn = self._connections.get(topic)
-        if conn is None:
-            conn = self._writer.add_connection(topic, msgtype, typestore=self.store)
-            self._connections[topic] = conn
-        self._writer.write(conn, int(stamp_ns), data)
+    def _abort(self) -> None:
+        """Close the files without completing them; remove them unless ``keep_partial``."""
+        # Duck-typed: a rosbag2 storage plugin (sqlite3, mcap) or the ROS 1 writer itself.
+        handle: Any = getattr(self._writer, "storage", None) or self._writer
+        with suppress(OSError, sqlite3.Error):
+            if hasattr(handle, "abort"):  # sqlite3: roll back
+                handle.abort()
+            elif getattr(handle, "bio", None) is not None:  # mcap, ROS 1: keep what is flushed
+                handle.bio.close()
+        if self.keep_partial:
+            return
+        if self.path.is_dir():
+            shutil.rmtree(self.path, ignore_errors=True)
+        else:
+            self.path.unlink(missing_ok=True)
+
+    def write_raw(self, topic: str, msgtype: str, stamp_ns: int, data: bytes | memoryview) -> None:
+        try:
+            conn = self._connections.get(topic)
+            if conn is None:
+                conn = self._writer.add_connection(topic, msgtype, typestore=self.store)
+                self._connections[topic] = conn
+            self._writer.write(conn, int(stamp_ns), data)
+        except WRITE_ERRORS as exc:
+            raise self._fail(exc) from exc
         self.counts[topic] = self.counts.get(topic, 0) + 1
 
-    def serialize(self, msg: Any, msgtype: str) -> bytes:
+    def serialize(self, msg: Any, msgtype: str) -> memoryview:
         return self.store.serialize_cdr(msg, msgtype)
 
     def write(self, topic: str, msgtype: str, stamp_ns: int, msg: Any) -> None:
@@ -154,5 +274,5 @@ class Ros1BagWriter(BagWriter):
         self._start(path, ros1_typestore())
         self._writer = Ros1Writer(self.path)
 
-    def serialize(self, msg: Any, msgtype: str) -> bytes:
+    def serialize(self, msg: Any, msgtype: str) -> memoryview:
         return self.store.serialize_ros1(msg, msgtype)

@@ -6,6 +6,7 @@ from functools import cache
 from pathlib import Path
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+from rosbags.interfaces.typing import Typesdict
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
@@ -40,8 +41,8 @@ def msg_files(package: str) -> list[Path]:
     return files
 
 
-def _rf_msgs_types() -> dict:
-    types: dict = {}
+def _rf_msgs_types() -> Typesdict:
+    types: Typesdict = {}
     for path in msg_files("rf_msgs"):
         types.update(get_types_from_msg(path.read_text(), f"rf_msgs/msg/{path.stem}"))
     return types

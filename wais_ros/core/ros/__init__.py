@@ -1,4 +1,4 @@
-"""What the three rclpy nodes share: parameter declaration, QoS, conversion and the main loop.
+"""What the rclpy nodes share: parameters, QoS, message conversion, logging, diagnostics, main loop.
 
-The only part of ``wais_ros`` that imports rclpy; the algorithm packages never import it.
+The only part of ``wais_ros.core`` that imports rclpy; the algorithm packages never import it.
 """

@@ -12,7 +12,8 @@ import numpy as np
 def message_class(msgtype: str) -> type:
     """The rclpy class of ``pkg/msg/Name``."""
     package, _, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{package}.msg"), name)
+    cls: type = getattr(importlib.import_module(f"{package}.msg"), name)
+    return cls
 
 
 class RclpyKit:
@@ -21,13 +22,13 @@ class RclpyKit:
     def new(self, msgtype: str, **fields: Any) -> Any:
         return message_class(msgtype)(**fields)
 
-    def u8(self, data: bytes) -> array.array:
+    def u8(self, data: bytes) -> "array.array[int]":
         return array.array("B", bytes(data))
 
-    def i32(self, values: Any) -> array.array:
+    def i32(self, values: Any) -> "array.array[int]":
         return array.array("i", np.asarray(values, dtype=np.int32).tobytes())
 
-    def f64(self, values: Any) -> array.array:
+    def f64(self, values: Any) -> "array.array[float]":
         return array.array("d", np.asarray(values, dtype=np.float64).tobytes())
 
     def f64_fixed(self, values: Any) -> np.ndarray:

@@ -1,12 +1,26 @@
-"""Declare a node's config dataclass as ROS parameters, with defaults and descriptions."""
+"""Declare a node's config dataclass as ROS parameters, with defaults and descriptions.
 
-from typing import TypeVar
+The node's overrides (``-p``, ``--params-file``) go through the same check as ``wais run``'s
+params file (:func:`wais_ros.core.config.config_from_mapping`) before anything is declared: an
+int where a float is expected (``fixed_lag: 60``) is taken as that float instead of crashing
+rclpy's typed declaration, and a name the node does not declare is an error instead of being
+ignored (rclpy drops undeclared overrides without a word).
+"""
+
+import array
+import sys
+from typing import Any, TypeVar
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from wais_ros.core.config import ParameterSpec, config_from_mapping, parameter_specs
+from wais_ros.core.config import (
+    ParameterSpec,
+    config_from_mapping,
+    parameter_specs,
+    warn_unknown_sections,
+)
 
 T = TypeVar("T")
 
@@ -23,20 +37,58 @@ _ARRAY_TYPES = {
     str: (ParameterType.PARAMETER_STRING_ARRAY, Parameter.Type.STRING_ARRAY),
 }
 
+#: parameters rclpy itself reads from the overrides (besides those the node declared already)
+_ROS_PREFIXES = ("qos_overrides.",)
 
-def _declare(node: Node, spec: ParameterSpec) -> object:
+
+def _declare(node: Node, spec: ParameterSpec, value: Any) -> None:
     if spec.kind is list:
+        assert spec.item is not None, "param() gives every list parameter its item type"
         ros_type, unset = _ARRAY_TYPES[spec.item]
         descriptor = ParameterDescriptor(description=spec.description, type=ros_type)
         # An empty list cannot carry its type to rclpy: declare it typed and unset instead.
-        value = spec.default if spec.default else unset
-        declared = node.declare_parameter(spec.name, value, descriptor).value
-        return spec.default if declared is None else list(declared)
+        node.declare_parameter(
+            spec.name, value if value else unset, descriptor, ignore_override=True
+        )
+        return
     descriptor = ParameterDescriptor(description=spec.description, type=_SCALAR_TYPES[spec.kind])
-    return node.declare_parameter(spec.name, spec.default, descriptor).value
+    node.declare_parameter(spec.name, value, descriptor, ignore_override=True)
+
+
+def _plain(value: Any) -> Any:
+    """An override's value in the types a params file gives ``wais run`` (lists, not arrays)."""
+    return list(value) if isinstance(value, array.array | tuple) else value
+
+
+def node_overrides(node: Node) -> dict[str, Any]:
+    """The ``-p``/``--params-file`` values meant for the node's own parameters.
+
+    rclpy keeps them in ``Node._parameter_overrides`` (no public accessor); those of the
+    parameters it declared itself (``use_sim_time``, ...) and QoS overrides are left out.
+    """
+    overrides = node._parameter_overrides
+    return {
+        name: _plain(p.value)
+        for name, p in overrides.items()
+        if not node.has_parameter(name) and not name.startswith(_ROS_PREFIXES)
+    }
 
 
 def declare_config(node: Node, cls: type[T]) -> T:
-    """Declare every field of ``cls`` on ``node`` and return the values in effect."""
-    values = {spec.name: _declare(node, spec) for spec in parameter_specs(cls)}
-    return config_from_mapping(cls, values)
+    """Check the node's overrides, declare every field of ``cls`` and return the values in effect.
+
+    ConfigError (the node exits 2 with one line) for an unknown name or a value of a wrong type.
+    """
+    argv = sys.argv
+    for i, arg in enumerate(argv[:-1]):
+        if arg == "--params-file":  # a misspelled node section leaves this node at defaults
+            warn_unknown_sections(argv[i + 1])
+    overrides = node_overrides(node)
+    for spec in parameter_specs(cls):
+        # rclpy reads an empty YAML list (``anchors: []``) as a value of no type: None
+        if spec.kind is list and spec.name in overrides and overrides[spec.name] is None:
+            overrides[spec.name] = []
+    config = config_from_mapping(cls, overrides)
+    for spec in parameter_specs(cls):
+        _declare(node, spec, getattr(config, spec.name))
+    return config

@@ -1,13 +1,63 @@
-"""The main loop every node shares: init with ``--ros-args``, spin, shut down cleanly on SIGINT."""
+"""The main loop every node shares: init with ``--ros-args``, spin, shut down cleanly on SIGINT.
+
+A node's own worker (csi_node's and uwb_node's source) runs in a :class:`NodeThread`: if it
+dies, the node ends with status 1 instead of staying up half-dead, so ``wais launch`` and a
+user's supervisor see it.
+"""
 
 import sys
+import threading
 from collections.abc import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.utilities import try_shutdown
 
 from wais_ros.core.errors import WaisError
+
+#: exit status of a node whose own thread died
+FAILED = 1
+
+
+class NodeThreadError(Exception):
+    """A node's own thread died; raised in the executor so that ``run_node`` ends the node."""
+
+
+class NodeThread:
+    """A node's worker thread: ``work(stop)`` runs until it returns or ``stop`` is set.
+
+    An exception in it is logged and raised again in the node's executor (through a guard
+    condition), so the node does not keep spinning without its worker.
+    """
+
+    def __init__(self, node: Node, name: str, work: Callable[[threading.Event], None]) -> None:
+        self.node, self.name, self.work = node, name, work
+        self.stop_event = threading.Event()
+        self._error = ""
+        self._guard = node.create_guard_condition(self._raise)
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def _run(self) -> None:
+        try:
+            self.work(self.stop_event)
+        except Exception as exc:  # any death of the worker ends the node
+            if self.stop_event.is_set():  # stopping: the context may be gone already
+                return
+            self._error = f"{self.name} thread died: {type(exc).__name__}: {exc}"
+            self.node.get_logger().fatal(f"{self._error}; the node ends (status {FAILED})")
+            self._guard.trigger()
+
+    def _raise(self) -> None:
+        raise NodeThreadError(self._error)
+
+    def stop(self, timeout_s: float = 2.0) -> None:
+        """Ask the worker to stop and wait for it a while (it is a daemon thread)."""
+        self.stop_event.set()
+        self._thread.join(timeout=timeout_s)
 
 
 def close_node(node: Node) -> None:
@@ -19,7 +69,8 @@ def close_node(node: Node) -> None:
 
 
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Run one node until SIGINT or shutdown; exit status 0 on a clean stop, 2 on bad config."""
+    """Run one node until SIGINT or shutdown; exit status 0 on a clean stop, 2 on bad config,
+    1 when its own thread died."""
     rclpy.init(args=sys.argv if args is None else args)
     node = None
     try:
@@ -30,8 +81,11 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> in
     except WaisError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except NodeThreadError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return FAILED
     finally:
         if node is not None:
             close_node(node)
-        rclpy.try_shutdown()
+        try_shutdown()
     return 0

@@ -15,7 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from wais_ros.core import topics
 from wais_ros.core.errors import WaisError
+from wais_ros.tools.outputs import output_dir
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -113,10 +115,10 @@ def calibrate_recording(
     """Compensation files for every radio and channel of a calibration recording (see the
     module docstring); ``by_hand`` maps AP MACs to positions that override the recording's."""
     from processing_node.calibration import PhaseCalibrator
-    from processing_node.compensation import save_compensation
+    from processing_node.compensation import compensation_path, save_compensation
     from wais_ros.core.measurements import mac_from_str, mac_to_str
 
-    frames = _read_frames(str(bag), config.csi_topic, log)
+    frames = _read_frames(str(bag), topics.absolute(config.csi_topic), log)
     if static_bearing_deg is not None:
         txmac = mac_from_str(mac) if mac else _busiest(frames)
         frames = [f for f in frames if f.txmac == txmac]
@@ -134,14 +136,19 @@ def calibrate_recording(
         log(f"{np.count_nonzero(~keep)} frames without a true bearing skipped")
         frames = [f for f, k in zip(frames, keep, strict=True) if k]
         truth = truth[keep]
-    calibrator = PhaseCalibrator(config, log=log)
+    calibrator = PhaseCalibrator(config)
     for frame, bearing in zip(frames, truth, strict=True):
         calibrator.add(frame, float(bearing))
     report = CalibrationReport(results=calibrator.solve())
     if not report.results:
         raise WaisError(f"no usable frames in {bag}: {calibrator.counters.summary()}")
+    output_dir(out, "compensation files")
     for r in report.results:
-        report.paths.append(save_compensation(out, r.rx_id, r.chan, r.phasors))
+        try:
+            report.paths.append(save_compensation(out, r.rx_id, r.chan, r.phasors))
+        except OSError as exc:  # a full disk: no half-written file left to be loaded later
+            compensation_path(out, r.rx_id, r.chan).unlink(missing_ok=True)
+            raise WaisError(f"cannot write compensation files into {out}: {exc}") from None
     report.before_deg = _median_error(frames, truth_of, config)
     report.after_deg = _median_error(frames, truth_of, replace(config, compensation_dir=str(out)))
     return report
@@ -175,7 +182,8 @@ def _truth(bag: str, by_hand: dict, radio_pose: list[float]) -> Callable[[list],
     from wais_ros.core.bags.io import read_messages, topics_of
     from wais_ros.core.measurements import AccessPointEstimate
     from wais_ros.core.messages import aps_from_map, odometry_from_msg
-    from wais_ros.tools.evaluation.bearings import PoseTrack, true_bearings
+    from wais_ros.core.trajectory import PoseTrajectory
+    from wais_ros.tools.evaluation.bearings import true_bearings
 
     topics = topics_of(bag)
     if "/ground_truth" not in topics:
@@ -190,7 +198,7 @@ def _truth(bag: str, by_hand: dict, radio_pose: list[float]) -> Callable[[list],
     aps.update(by_hand)
     if not aps:
         raise WaisError(f"{bag} has no /ground_truth/access_points: give --ap MAC=x,y,z")
-    track = PoseTrack.of(poses)
+    track = PoseTrajectory.from_samples(poses)
     known = [AccessPointEstimate(mac, pos) for mac, pos in aps.items()]
 
     def truth_of(items: list) -> np.ndarray:
@@ -203,7 +211,7 @@ def _median_error(frames: list, truth_of: Callable[[list], np.ndarray], config) 
     """PCAB's median bearing error over the recording (degrees)."""
     from processing_node.estimator import BearingEstimator
 
-    estimator = BearingEstimator(replace(config, algo="pcab"), log=lambda _: None)
+    estimator = BearingEstimator(replace(config, algo="pcab"))
     bearings = [b for frame in frames for b in estimator.add(frame)]
     if not bearings:
         return float("nan")

@@ -3,9 +3,11 @@
 import argparse
 import json
 import sys
+from functools import partial
 from pathlib import Path
 
 from wais_ros.core.errors import WaisError
+from wais_ros.tools.outputs import output_dir, write_output, write_text_output
 
 #: The lines printed, in order: (key, label); the rest is in --json.
 SHOWN = [
@@ -20,6 +22,12 @@ SHOWN = [
     ("ap_error_median_m", "AP position error median (m)"),
     ("bearing_median_deg", "bearing error median (deg)"),
     ("bearing_p90_deg", "bearing error p90 (deg)"),
+    ("range_error_median_m", "UWB range error median (m)"),
+    ("range_bias_median_m", "UWB range bias median (m)"),
+    ("uwb_ate_median_m", "UWB tag track error median, horizontal (m)"),
+    ("uwb_ate_rmse_m", "UWB tag track error RMSE, horizontal (m)"),
+    ("wall_error_median_m", "UWB wall offset error median (m)"),
+    ("walls_found", "UWB true walls mapped"),
     ("speedup", "offline speed (x real time)"),
     ("total_cpu_mean_cores", "live CPU, all nodes (cores)"),
     ("total_rss_peak_mb", "live RSS, all nodes (MB)"),
@@ -64,6 +72,7 @@ def _format(value: object) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from wais_ros.core.bags.io import recording_fingerprint
     from wais_ros.tools.evaluation.report import (
         evaluate,
         failed_requirements,
@@ -76,8 +85,22 @@ def run(args: argparse.Namespace) -> int:
 
     for text in args.require:
         parse_requirement(text)  # malformed bounds fail before the work
-    run_data, reference = read_run(args.run), read_reference(args.reference)
     summary = read_summary(args.run)
+    if summary is None or not summary.input_fingerprint:
+        print(
+            f"wais eval: warning: {args.run} does not name the recording it was made from (a "
+            f"live recording?): that {args.reference} is the one cannot be checked",
+            file=sys.stderr,
+        )
+    else:
+        reference_print = recording_fingerprint(args.reference)
+        if reference_print != summary.input_fingerprint:
+            raise WaisError(
+                f"{args.reference} is not the recording {args.run} was made from (fingerprint "
+                f"{reference_print}, the run's input {summary.input_fingerprint}: another seed "
+                "or scenario?); evaluate the run against the recording it read"
+            )
+    run_data, reference = read_run(args.run), read_reference(args.reference)
     figures = evaluate(run_data, reference, summary.hop_s if summary else 0.5)
     if summary is not None:
         figures["speedup"] = summary.speedup
@@ -87,12 +110,17 @@ def run(args: argparse.Namespace) -> int:
     if args.resources:
         if not Path(args.resources).exists():
             raise WaisError(f"resources file not found: {args.resources}")
-        figures.update(ResourceTrace.load(args.resources).figures())
+        try:
+            trace = ResourceTrace.load(args.resources)
+        except (OSError, ValueError, TypeError) as exc:
+            raise WaisError(f"{args.resources} is not a resource trace: {exc}") from None
+        figures.update(trace.figures())
     for key, label in SHOWN:
         if key in figures:
             print(f"{label:<50}{_format(figures[key]):>10}")
     if args.json:
-        Path(args.json).write_text(json.dumps(figures, indent=2, sort_keys=False) + "\n")
+        text = json.dumps(figures, indent=2, sort_keys=False) + "\n"
+        write_text_output(args.json, text, "figures")
     if args.tum:
         _write_tum(Path(args.tum), run_data, reference)
     if args.plots:
@@ -106,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
 def _write_tum(folder: Path, run_data, reference) -> None:
     from wais_ros.tools.evaluation.tum import write_tum
 
-    folder.mkdir(parents=True, exist_ok=True)
+    output_dir(folder, "TUM trajectories")
     for name, samples in (
         ("wais_odometry", run_data.odometry),
         ("wais_path", run_data.path),
@@ -115,7 +143,7 @@ def _write_tum(folder: Path, run_data, reference) -> None:
         ("ground_truth", reference.ground_truth),
     ):
         if samples:
-            write_tum(folder / f"{name}.tum", samples)
+            write_output(folder / f"{name}.tum", partial(write_tum, samples=samples), "trajectory")
     print(f"TUM trajectories written to {folder}")
 
 
@@ -128,13 +156,35 @@ def _write_plots(folder: Path, run_data, reference, scenario: str | None) -> Non
         scenario_walls,
     )
 
-    folder.mkdir(parents=True, exist_ok=True)
+    output_dir(folder, "plots")
     walls = scenario_walls(scenario) if scenario else None
-    plot_trajectories(folder / "trajectories.png", run_data, reference, walls)
-    plot_error_over_time(folder / "error_over_time.png", run_data, reference)
+    plots = [
+        (
+            "trajectories.png",
+            partial(plot_trajectories, run=run_data, reference=reference, walls=walls),
+        ),
+        ("error_over_time.png", partial(plot_error_over_time, run=run_data, reference=reference)),
+    ]
     if run_data.bearings and reference.access_points:
         errors = bearing_errors_deg(
             run_data.bearings, reference.ground_truth, reference.access_points, reference.radio_pose
         )
-        plot_bearing_cdf(folder / "bearing_cdf.png", {"this run": errors})
+        plots.append(
+            ("bearing_cdf.png", partial(plot_bearing_cdf, errors_deg={"this run": errors}))
+        )
+    if run_data.uwb_poses:
+        from wais_ros.tools.evaluation.uwb_plots import plot_uwb_track
+
+        track = partial(
+            plot_uwb_track,
+            tracked=run_data.uwb_poses,
+            truth=reference.ground_truth,
+            tag_pose=reference.tag_pose,
+            true_walls=reference.walls,
+            mapped_walls=run_data.uwb_walls,
+            anchors=reference.anchors,
+        )
+        plots.append(("uwb_track.png", track))
+    for name, plot in plots:
+        write_output(folder / name, plot, "plot")
     print(f"plots written to {folder}")

@@ -2,6 +2,7 @@
 
 import argparse
 import importlib
+import logging
 import sys
 
 from wais_ros import __version__
@@ -13,6 +14,7 @@ SUBCOMMANDS: list[str] = [
     "sim",
     "replay",
     "record",
+    "recover",
     "launch",
     "run",
     "eval",
@@ -40,6 +42,8 @@ def main(argv: list[str] | None = None) -> int:
     if not hasattr(args, "func"):
         parser.print_help()
         return 0 if args.command is None else 2
+    # the algorithms' warnings (uncalibrated radio, dropped kinds of input), one line each
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
         return int(args.func(args) or 0)
     except WaisError as exc:

@@ -33,6 +33,8 @@ def run(args: argparse.Namespace) -> int:
         f"-> {summary.corrected} corrected poses; {summary.recording_s:.0f} s of recording in "
         f"{summary.wall_s:.1f} s ({summary.speedup:.0f}x real time); written to {args.out}"
     )
+    if summary.uwb_ranges:
+        print(f"{summary.uwb_ranges} UWB ranges -> /uwb/range")
     for room, counts in summary.counters.items():
         dropped = {k: v for k, v in counts.items() if k.startswith("dropped/")}
         if dropped:

@@ -52,5 +52,7 @@ def run(args: argparse.Namespace) -> int:
     for mac, frames in summary.frames_per_ap.items():
         nlos = summary.nlos_fraction_per_ap[mac]
         print(f"  AP {mac}: {frames} frames, NLOS {100 * nlos:.0f}% of the time")
+    if summary.uwb_ranges or summary.uwb_lost:
+        print(f"  UWB: {summary.uwb_ranges} ranges, {summary.uwb_lost} exchanges lost")
     print(f"params: {summary.params_file}")
     return 0

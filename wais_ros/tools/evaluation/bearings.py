@@ -7,10 +7,7 @@ ignored). Figures are in degrees: median and 90th percentile per AP and overall,
 of an AP's hop slots that produced a bearing.
 """
 
-from dataclasses import dataclass
-
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
 
 from wais_ros.core.geometry import azimuth_in_frame, pose_from_xyzrpy, wrap_angle
 from wais_ros.core.measurements import (
@@ -19,59 +16,33 @@ from wais_ros.core.measurements import (
     OdometrySample,
     mac_to_str,
 )
-
-
-@dataclass
-class PoseTrack:
-    """The ground truth of ``base_link`` in ``map``, for interpolation."""
-
-    stamps_ns: np.ndarray
-    positions: np.ndarray
-    rotations: Rotation
-
-    @classmethod
-    def of(cls, samples: list[OdometrySample]) -> "PoseTrack":
-        samples = sorted(samples, key=lambda s: s.stamp_ns)
-        stamps = np.array([s.stamp_ns for s in samples], dtype=np.int64)
-        stamps, unique = np.unique(stamps, return_index=True)
-        if stamps.size < 2:
-            raise ValueError("the ground truth needs at least two poses")
-        positions = np.array([samples[i].position for i in unique], dtype=np.float64)
-        quats = np.array([samples[i].orientation for i in unique], dtype=np.float64)
-        return cls(stamps, positions, Rotation.from_quat(quats))
-
-    def inside(self, stamps_ns: np.ndarray) -> np.ndarray:
-        return (stamps_ns >= self.stamps_ns[0]) & (stamps_ns <= self.stamps_ns[-1])
-
-    def at(self, stamps_ns: np.ndarray) -> np.ndarray:
-        """``(n, 4, 4)`` poses at stamps inside the track."""
-        t = (np.asarray(stamps_ns, dtype=np.int64) - self.stamps_ns[0]).astype(np.float64)
-        ref = (self.stamps_ns - self.stamps_ns[0]).astype(np.float64)
-        poses = np.tile(np.eye(4), (t.size, 1, 1))
-        poses[:, :3, :3] = Slerp(ref, self.rotations)(t).as_matrix()
-        for axis in range(3):
-            poses[:, axis, 3] = np.interp(t, ref, self.positions[:, axis])
-        return poses
+from wais_ros.core.trajectory import PoseTrajectory
 
 
 def true_bearings(
     bearings: list[BearingMeasurement],
-    ground_truth: list[OdometrySample] | PoseTrack,
+    ground_truth: list[OdometrySample] | PoseTrajectory,
     access_points: list[AccessPointEstimate],
     radio_pose: list[float],
 ) -> np.ndarray:
     """The true bearing (radians, radio frame) of each measurement (or of anything with
     ``stamp_ns`` and ``txmac``, such as a CSI frame); NaN where it cannot be known (a stamp
     outside the ground truth, an AP without a true position)."""
-    track = ground_truth if isinstance(ground_truth, PoseTrack) else PoseTrack.of(ground_truth)
+    track = (
+        ground_truth
+        if isinstance(ground_truth, PoseTrajectory)
+        else PoseTrajectory.from_samples(ground_truth)
+    )
     truth = {ap.txmac: np.asarray(ap.position, dtype=np.float64) for ap in access_points}
     stamps = np.array([b.stamp_ns for b in bearings], dtype=np.int64)
     out = np.full(len(bearings), np.nan)
-    known = track.inside(stamps) & np.array([b.txmac in truth for b in bearings], dtype=bool)
+    known = track.covers(stamps) & np.array([b.txmac in truth for b in bearings], dtype=bool)
     if not known.any():
         return out
     radio = pose_from_xyzrpy(radio_pose)
-    poses = track.at(stamps[known])
+    # at() takes increasing stamps: the measurements' may repeat (several APs) or be unsorted
+    unique, index = np.unique(stamps[known], return_inverse=True)
+    poses = track.at(unique).matrices()[index]
     for k, i in enumerate(np.flatnonzero(known)):
         out[i] = azimuth_in_frame(poses[k] @ radio, truth[bearings[i].txmac])
     return out
@@ -79,7 +50,7 @@ def true_bearings(
 
 def bearing_errors_deg(
     bearings: list[BearingMeasurement],
-    ground_truth: list[OdometrySample] | PoseTrack,
+    ground_truth: list[OdometrySample] | PoseTrajectory,
     access_points: list[AccessPointEstimate],
     radio_pose: list[float],
 ) -> np.ndarray:

@@ -27,7 +27,18 @@ from wais_ros.core.messages import (
     poses_from_path,
 )
 from wais_ros.core.time import stamp_to_ns
+from wais_ros.core.topics import Root
+from wais_ros.core.uwb import UwbRangeMeasurement, range_from_msg
 from wais_ros.tools.evaluation.trajectory import ap_errors, trajectory_errors
+from wais_ros.tools.evaluation.uwb import (
+    WallLine,
+    range_errors,
+    uwb_ate,
+    uwb_figures,
+    uwb_truth,
+    wall_errors,
+    walls_from_msg,
+)
 
 INTERFACE_KEYS = (
     "ate_median_m",
@@ -38,6 +49,7 @@ INTERFACE_KEYS = (
     "bearing_median_deg",
     "bearing_p90_deg",
     "ap_error_median_m",
+    "range_error_median_m",
 )
 
 
@@ -50,6 +62,10 @@ class RunData:
     batch_path: list[OdometrySample] = field(default_factory=list)
     access_points: list[AccessPointEstimate] = field(default_factory=list)
     bearings: list[BearingMeasurement] = field(default_factory=list)
+    uwb_ranges: list[UwbRangeMeasurement] = field(default_factory=list)
+    uwb_poses: list[OdometrySample] = field(default_factory=list)
+    #: the last /uwb/walls
+    uwb_walls: list[WallLine] = field(default_factory=list)
 
 
 @dataclass
@@ -62,6 +78,10 @@ class ReferenceData:
     radio_pose: list[float] = field(default_factory=lambda: [0.0] * 6)
     #: stamps of the CSI frames of each AP (for the share of windows that gave a bearing)
     frame_stamps: dict[bytes, np.ndarray] = field(default_factory=dict)
+    #: the surveyed UWB anchors and the tag's mounting (uwb_node's anchors, tag_pose)
+    anchors: dict[str, np.ndarray] = field(default_factory=dict)
+    tag_pose: list[float] = field(default_factory=lambda: [0.0] * 6)
+    walls: list[WallLine] = field(default_factory=list)
 
 
 def _key(stamp: Any, txmac: Any) -> tuple[int, bytes]:
@@ -71,23 +91,29 @@ def _key(stamp: Any, txmac: Any) -> tuple[int, bytes]:
 def read_run(path: str | Path) -> RunData:
     """The outputs of a run (any of them may be missing)."""
     data = RunData()
-    wanted = ["/wais/odometry", "/wais/path", "/wais/batch/path", "/wais/access_points"]
-    wanted += ["/bearing", "/bearing/quality"]
+    wanted = [Root.WAIS_ODOMETRY, Root.WAIS_PATH, Root.WAIS_BATCH_PATH, Root.ACCESS_POINTS]
+    wanted += [Root.BEARING, Root.BEARING_QUALITY, Root.UWB_RANGE, Root.UWB_POSE, Root.UWB_WALLS]
     present = [t for t in wanted if t in topics_of(path)]
     if not present:
         raise WaisError(f"{path} has none of the outputs of a run ({', '.join(wanted)})")
     qualities, bearings = {}, []
     for m in read_messages(path, present):
-        if m.topic == "/wais/odometry":
+        if m.topic == Root.WAIS_ODOMETRY:
             data.odometry.append(odometry_from_msg(m.msg))
-        elif m.topic == "/wais/path":
+        elif m.topic == Root.WAIS_PATH:
             data.path = poses_from_path(m.msg)
-        elif m.topic == "/wais/batch/path":
+        elif m.topic == Root.WAIS_BATCH_PATH:
             data.batch_path = poses_from_path(m.msg)
-        elif m.topic == "/wais/access_points":
+        elif m.topic == Root.ACCESS_POINTS:
             data.access_points = aps_from_map(m.msg)
-        elif m.topic == "/bearing/quality":
+        elif m.topic == Root.BEARING_QUALITY:
             qualities[_key(m.msg.header.stamp, m.msg.txmac)] = m.msg
+        elif m.topic == Root.UWB_RANGE:
+            data.uwb_ranges.append(range_from_msg(m.msg))
+        elif m.topic == Root.UWB_POSE:
+            data.uwb_poses.append(odometry_from_msg(m.msg))
+        elif m.topic == Root.UWB_WALLS:
+            data.uwb_walls = walls_from_msg(m.msg)
         else:
             bearings.append(m.msg)
     for msg in bearings:
@@ -104,29 +130,62 @@ def read_reference(path: str | Path) -> ReferenceData:
     """The ground truth of a simulated recording (and the radio pose of its params file)."""
     data = ReferenceData()
     topics = topics_of(path)
-    if "/ground_truth" not in topics:
-        raise WaisError(f"{path} has no /ground_truth: it cannot serve as a reference")
-    names = ("/ground_truth", "/odom", "/ground_truth/access_points", "/csi")
+    if Root.GROUND_TRUTH not in topics:
+        raise WaisError(f"{path} has no {Root.GROUND_TRUTH}: it cannot serve as a reference")
+    names = (Root.GROUND_TRUTH, Root.ODOM, Root.GROUND_TRUTH_ACCESS_POINTS, Root.CSI)
+    names += (Root.GROUND_TRUTH_WALLS,)
     frames: dict[bytes, list[int]] = {}
     for m in read_messages(path, [t for t in names if t in topics]):
-        if m.topic == "/csi":
+        if m.topic == Root.CSI:
             frames.setdefault(bytes(bytearray(m.msg.txmac)), []).append(m.stamp_ns)
-        elif m.topic == "/ground_truth":
+        elif m.topic == Root.GROUND_TRUTH:
             data.ground_truth.append(odometry_from_msg(m.msg))
-        elif m.topic == "/odom":
+        elif m.topic == Root.ODOM:
             data.odometry.append(odometry_from_msg(m.msg))
+        elif m.topic == Root.GROUND_TRUTH_WALLS:
+            data.walls = walls_from_msg(m.msg)
         else:
             data.access_points = aps_from_map(m.msg)
     data.frame_stamps = {mac: np.array(stamps) for mac, stamps in frames.items()}
+    for topic, samples in ((Root.GROUND_TRUTH, data.ground_truth), (Root.ODOM, data.odometry)):
+        _check_poses(path, topic, samples)
     params = Path(path) / "params.yaml"
     if params.exists():
         graph = read_params_file(params, "wifi_graph_node")
         data.radio_pose = list(graph.get("radio_pose", data.radio_pose))
+    data.anchors, data.tag_pose = uwb_truth(params)
     return data
 
 
+def _check_poses(path: str | Path, topic: str, samples: list[OdometrySample]) -> None:
+    """WaisError when a reference pose is not one: a NaN, or a quaternion of no length."""
+    bad = [
+        s
+        for s in samples
+        if not (np.all(np.isfinite(s.position)) and np.all(np.isfinite(s.orientation)))
+        or np.linalg.norm(s.orientation) < 1e-9
+    ]
+    if bad:
+        raise WaisError(
+            f"{path}: {len(bad)} of {len(samples)} {topic} poses have a NaN or a zero "
+            f"quaternion (the first at {bad[0].stamp_ns} ns): it cannot serve as a reference"
+        )
+
+
+def _trajectory_errors(
+    trajectory: list[OdometrySample], truth: list[OdometrySample], prefix: str
+) -> dict[str, float]:
+    try:
+        return trajectory_errors(trajectory, truth, prefix)
+    except ValueError as exc:  # no overlap in time, or an empty ground truth
+        name = prefix.rstrip("_") or "real-time"
+        raise WaisError(
+            f"the {name} trajectory cannot be compared with the ground truth: {exc}"
+        ) from None
+
+
 def evaluate(run: RunData, reference: ReferenceData, hop_s: float = 0.5) -> dict[str, Any]:
-    """All figures as one flat dict (INTERFACE.md keys first); ``hop_s`` is the bearing hop."""
+    """All figures as one flat dict (docs/INTERFACE.md keys first); ``hop_s`` is the bearing hop."""
     from wais_ros.tools.evaluation.bearings import bearing_figures
 
     figures: dict[str, Any] = dict.fromkeys(INTERFACE_KEYS)
@@ -138,13 +197,21 @@ def evaluate(run: RunData, reference: ReferenceData, hop_s: float = 0.5) -> dict
         ("odom_", reference.odometry),
     ):
         if trajectory:
-            figures.update(trajectory_errors(trajectory, truth, prefix))
+            figures.update(_trajectory_errors(trajectory, truth, prefix))
     if run.odometry and reference.odometry and figures["ate_median_m"]:
         figures["odom_over_ours_median"] = figures["odom_ate_median_m"] / figures["ate_median_m"]
     if run.odometry and run.batch_path and figures.get("batch_ate_median_m"):
         figures["ours_over_batch_median"] = figures["ate_median_m"] / figures["batch_ate_median_m"]
     if run.access_points and reference.access_points:
         figures.update(ap_errors(run.access_points, reference.access_points))
+    if run.uwb_ranges:
+        figures.update(
+            uwb_figures(range_errors(run.uwb_ranges, truth, reference.anchors, reference.tag_pose))
+        )
+    if run.uwb_poses:
+        figures.update(uwb_ate(run.uwb_poses, truth, reference.tag_pose))
+    if reference.walls and (run.uwb_walls or run.uwb_poses):
+        figures.update(wall_errors(run.uwb_walls, reference.walls))
     if run.bearings and reference.access_points:
         figures.update(
             bearing_figures(

@@ -5,57 +5,28 @@ ATE is reported raw in ``map`` (what a user's planner sees) and after the best r
 odometry trajectory starts in ``odom``, which the raw figure compares with ``map`` directly.
 """
 
-from dataclasses import dataclass
-
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation
 
 from wais_ros.core.measurements import AccessPointEstimate, OdometrySample
+from wais_ros.core.trajectory import PoseTrajectory
 
 
-@dataclass
-class Trajectory:
-    """Stamps (ns), positions ``(n, 3)`` and rotations of a trajectory."""
-
-    stamps_ns: np.ndarray
-    positions: np.ndarray
-    rotations: Rotation
-
-    @classmethod
-    def of(cls, samples: list[OdometrySample]) -> "Trajectory":
-        samples = sorted(samples, key=lambda s: s.stamp_ns)
-        if not samples:
-            raise ValueError("an empty trajectory")
-        return cls(
-            np.array([s.stamp_ns for s in samples], dtype=np.int64),
-            np.array([s.position for s in samples], dtype=np.float64),
-            Rotation.from_quat(np.array([s.orientation for s in samples], dtype=np.float64)),
-        )
-
-    def __len__(self) -> int:
-        return len(self.stamps_ns)
-
-
-def associate(estimate: Trajectory, reference: Trajectory) -> tuple[Trajectory, Trajectory]:
-    """The estimate at stamps inside the reference, and the reference interpolated there."""
-    inside = (estimate.stamps_ns >= reference.stamps_ns[0]) & (
-        estimate.stamps_ns <= reference.stamps_ns[-1]
-    )
+def associate(
+    estimate: PoseTrajectory, reference: PoseTrajectory
+) -> tuple[PoseTrajectory, PoseTrajectory]:
+    """The estimate at its stamps inside the reference's span, and the reference there."""
+    inside = reference.covers(estimate.stamps_ns)
     if not np.any(inside):
         raise ValueError("the estimate and the reference do not overlap in time")
-    t = estimate.stamps_ns[inside]
-    ref_t = (reference.stamps_ns - reference.stamps_ns[0]).astype(np.float64)
-    query = (t - reference.stamps_ns[0]).astype(np.float64)
-    positions = np.stack(
-        [np.interp(query, ref_t, reference.positions[:, i]) for i in range(3)], axis=1
+    est = PoseTrajectory(
+        estimate.stamps_ns[inside], estimate.positions[inside], estimate.quaternions[inside]
     )
-    if len(reference) > 1:
-        _, unique = np.unique(ref_t, return_index=True)
-        rotations = Slerp(ref_t[unique], reference.rotations[unique])(query)
-    else:
-        rotations = Rotation.from_quat(np.repeat(reference.rotations.as_quat()[None], len(t), 0))
-    est = Trajectory(t, estimate.positions[inside], estimate.rotations[np.flatnonzero(inside)])
-    return est, Trajectory(t, positions, rotations)
+    return est, reference.at(est.stamps_ns)
+
+
+def _rotations(trajectory: PoseTrajectory) -> Rotation:
+    return Rotation.from_quat(trajectory.quaternions)
 
 
 def rigid_alignment(source: np.ndarray, target: np.ndarray, planar: bool) -> tuple:
@@ -96,27 +67,32 @@ def trajectory_errors(
     ``{prefix}ate_se3_median_m`` ..., ``{prefix}orientation_median_deg`` ... (raw) and
     ``{prefix}orientation_se2_median_deg``, plus ``{prefix}n_poses``.
     """
-    est, ref = associate(Trajectory.of(estimate), Trajectory.of(reference))
+    est, ref = associate(
+        PoseTrajectory.from_samples(estimate), PoseTrajectory.from_samples(reference)
+    )
+    est_rotations, ref_rotations = _rotations(est), _rotations(ref)
     figures = {f"{prefix}n_poses": float(len(est))}
     figures.update(
         _stats(np.linalg.norm(est.positions - ref.positions, axis=1), f"{prefix}ate_", "m")
     )
-    angle = (ref.rotations.inv() * est.rotations).magnitude()
+    angle = (ref_rotations.inv() * est_rotations).magnitude()
     figures.update(_stats(np.degrees(angle), f"{prefix}orientation_", "deg"))
     for name, planar in (("se2", True), ("se3", False)):
         R, t = rigid_alignment(est.positions, ref.positions, planar)
         aligned = est.positions @ R.T + t
         errors = np.linalg.norm(aligned - ref.positions, axis=1)
         figures.update(_stats(errors, f"{prefix}ate_{name}_", "m"))
-        rotated = Rotation.from_matrix(R) * est.rotations
-        angle = (ref.rotations.inv() * rotated).magnitude()
+        rotated = Rotation.from_matrix(R) * est_rotations
+        angle = (ref_rotations.inv() * rotated).magnitude()
         figures.update(_stats(np.degrees(angle), f"{prefix}orientation_{name}_", "deg"))
     return figures
 
 
 def position_errors(estimate: list[OdometrySample], reference: list[OdometrySample]) -> tuple:
     """Stamps (s from the start) and raw position errors (m), for plots of error over time."""
-    est, ref = associate(Trajectory.of(estimate), Trajectory.of(reference))
+    est, ref = associate(
+        PoseTrajectory.from_samples(estimate), PoseTrajectory.from_samples(reference)
+    )
     return (
         (est.stamps_ns - est.stamps_ns[0]) / 1e9,
         np.linalg.norm(est.positions - ref.positions, axis=1),

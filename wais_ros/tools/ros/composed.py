@@ -10,7 +10,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from wais_ros.core.errors import WaisError
-from wais_ros.core.ros.run import close_node
+from wais_ros.core.ros.run import FAILED, NodeThreadError, close_node
 
 
 def _node_classes() -> dict[str, type]:
@@ -43,6 +43,9 @@ def main() -> int:
     except WaisError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except NodeThreadError as exc:  # a node's own thread died: the process must not half-live
+        print(f"error: {exc}", file=sys.stderr)
+        return FAILED
     finally:
         for node in nodes:
             close_node(node)

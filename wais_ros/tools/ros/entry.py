@@ -15,6 +15,7 @@ MODULES = {
     "csi_node": "csi_node.node",
     "processing_node": "processing_node.node",
     "wifi_graph_node": "wifi_graph_node.node",
+    "uwb_node": "uwb_node.node",
     "composed": "wais_ros.tools.ros.composed",
 }
 
@@ -50,6 +51,10 @@ def processing_node() -> int:
 
 def wifi_graph_node() -> int:
     return _main("wifi_graph_node")
+
+
+def uwb_node() -> int:
+    return _main("uwb_node")
 
 
 if __name__ == "__main__":

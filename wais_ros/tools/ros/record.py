@@ -5,6 +5,7 @@ KEEP_ALL so that nothing is dropped while the writer keeps up. Message types are
 the ROS graph; topics that appear later are picked up when they do.
 """
 
+import signal
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -17,6 +18,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from wais_ros.core.bags.io import BagWriter
+from wais_ros.core.errors import WaisError
 from wais_ros.core.ros.kit import message_class
 from wais_ros.core.ros.qos import STREAM
 
@@ -72,20 +74,24 @@ def record(
     log: Callable[[str], None] = print,
     idle_s: float | None = None,
 ) -> int:
-    """Record until SIGINT, ``duration_s``, or ``idle_s`` without a message once one came.
+    """Record until SIGINT/SIGTERM/SIGHUP, ``duration_s``, or ``idle_s`` without a message
+    once one came.
 
-    The recording is always closed properly.
+    The recording is closed properly then. A write that fails (a full disk) stops the recording
+    with a WaisError; what was written before stays, marked unfinished, for ``wais recover``.
+    A killed recorder leaves the same.
     """
+    writer = BagWriter(out, storage, keep_partial=True)  # an existing output: refused first
     rclpy.init(args=[])
     overrides = [Parameter("use_sim_time", value=True)] if use_sim_time else []
     node = rclpy.create_node("wais_record", parameter_overrides=overrides)
-    writer = BagWriter(out, storage)
+    previous = signal.signal(signal.SIGHUP, _interrupt)  # a closed terminal: finish, as Ctrl-C
     try:
         with writer:
             recorder = Recorder(node, writer, topics, log)
-            log(f"recording {', '.join(topics)} to {out}")
             end = None if duration_s is None else time.monotonic() + duration_s
             try:
+                log(f"recording {', '.join(topics)} to {out}")
                 while rclpy.ok() and (end is None or time.monotonic() < end):
                     rclpy.spin_once(node, timeout_sec=0.1)
                     quiet = time.monotonic() - recorder.last_message
@@ -96,9 +102,19 @@ def record(
                 pass
             if recorder.pending:
                 log(f"never seen: {', '.join(recorder.pending)}")
+    except WaisError as exc:
+        if not writer.path.exists():  # it could not even be started
+            raise
+        kept = sum(writer.counts.values())
+        raise WaisError(f"{exc}; {kept} messages before it: `wais recover {out}`") from exc
     finally:
+        signal.signal(signal.SIGHUP, previous)
         node.destroy_node()
         rclpy.try_shutdown()
     counts = ", ".join(f"{t}={n}" for t, n in sorted(writer.counts.items())) or "nothing"
     log(f"recorded {counts}")
     return 0
+
+
+def _interrupt(_signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt

@@ -9,6 +9,7 @@ costs an rclpy node 0.5-1 ms of CPU, so its rate is most of what idle nodes spen
 one per message cost our three nodes ~0.2 cores together; 20 Hz ~0.04).
 """
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -16,7 +17,9 @@ from pathlib import Path
 
 import rclpy
 from rclpy.duration import Duration
+from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock
 
 from wais_ros.core.bags.io import read_raw, topics_of
@@ -24,6 +27,7 @@ from wais_ros.core.errors import WaisError
 from wais_ros.core.ros.kit import message_class
 from wais_ros.core.ros.qos import STREAM
 from wais_ros.core.time import NS_PER_S, ns_to_sec_nanosec
+from wais_ros.core.topics import Root
 
 #: default ``/clock`` rate: sim time in 50 ms steps, plenty for 1 Hz report timers
 CLOCK_HZ = 20.0
@@ -43,13 +47,39 @@ class ReplayOptions:
     wait_for: list[str] = field(default_factory=list)
     wait_timeout_s: float = 30.0
 
+    def __post_init__(self) -> None:
+        """Refuse values that cannot be played, before anything starts."""
+        checks = [
+            (
+                self.rate > 0 and math.isfinite(self.rate),
+                f"--rate must be positive, got {self.rate}",
+            ),
+            (
+                self.clock_hz >= 0 and math.isfinite(self.clock_hz),
+                f"--clock must be >= 0 Hz (0: off), got {self.clock_hz}",
+            ),
+            (
+                self.start_s >= 0 and math.isfinite(self.start_s),
+                f"--start must be >= 0 s, got {self.start_s}",
+            ),
+            (
+                self.duration_s is None or self.duration_s > 0,
+                f"--duration must be positive, got {self.duration_s}",
+            ),
+            (
+                self.wait_timeout_s > 0,
+                f"the wait timeout must be positive, got {self.wait_timeout_s}",
+            ),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise WaisError(message)
+
 
 class Replayer:
     """Publishes one recording's messages on time; one publisher per topic."""
 
     def __init__(self, node: Node, bag: Path, options: ReplayOptions) -> None:
-        if options.rate <= 0:
-            raise WaisError("--rate must be positive")
         self.node, self.bag, self.options = node, bag, options
         types = topics_of(bag)
         wanted = options.topics or sorted(types)
@@ -57,14 +87,17 @@ class Replayer:
         if missing:
             raise WaisError(f"{bag} has no topic {', '.join(missing)}")
         self.topics = wanted
-        self.publishers = {
-            topic: node.create_publisher(
-                message_class(types[topic]), options.remap.get(topic, topic), STREAM
-            )
-            for topic in wanted
-        }
-        self.clock = node.create_publisher(Clock, "/clock", STREAM) if options.clock_hz else None
+        self.publishers = {topic: self._publisher(types[topic], topic) for topic in wanted}
+        self.clock = node.create_publisher(Clock, Root.CLOCK, STREAM) if options.clock_hz else None
         self.published = 0
+
+    def _publisher(self, msgtype: str, topic: str) -> Publisher:
+        name = self.options.remap.get(topic, topic)
+        try:
+            return self.node.create_publisher(message_class(msgtype), name, STREAM)
+        except InvalidTopicNameException as exc:
+            reason = str(exc).splitlines()[0]
+            raise WaisError(f"cannot publish {topic} as {name!r}: {reason}") from None
 
     def wait_for_subscribers(self) -> None:
         """Block until each ``wait_for`` topic has a subscriber (or time out with an error)."""

@@ -7,7 +7,7 @@ carries its length, hence delay and arrival direction, the losses of the walls i
 through and of the wall it reflects off, and a log-distance path loss (Friis at 1 m, exponent
 ``n``): ``PL(d) = 20 log10(4 pi f_c / c) + 10 n log10(d)``. The response on subcarrier ``f`` at
 antenna ``m`` is the sum over paths of ``a_p exp(-j 2 pi f d_pm / c)`` with the exact distance
-``d_pm`` from the (image) source to the antenna, which is the FACTS.md s.3 steering convention
+``d_pm`` from the (image) source to the antenna, which is the docs/FACTS.md s.3 steering convention
 ``exp(+j 2 pi f / c (x_m cos theta + y_m sin theta))`` in the far field.
 """
 

@@ -15,8 +15,13 @@ from wais_ros.tools.sim.scenario import RobotSpec
 
 
 @dataclass
-class Trajectory:
-    """Ground truth of ``base_link`` in ``map``, sampled at the odometry rate."""
+class DrivenPath:
+    """The planar drive of ``base_link`` in ``map``, sampled at the odometry rate: the
+    simulator's kinematic state (unwrapped yaw, speeds) that odometry and CSI are made from.
+
+    Not a trajectory of stamped poses: the recording's ``/ground_truth`` is made from it, and
+    evaluation reads that as a ``wais_ros.core.trajectory.PoseTrajectory``.
+    """
 
     t: np.ndarray  # (T,) seconds from the start
     xy: np.ndarray  # (T, 2)
@@ -29,7 +34,8 @@ class Trajectory:
         return float(np.sum(np.linalg.norm(np.diff(self.xy, axis=0), axis=1)))
 
     def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(xy (F, 2), yaw (F,))`` interpolated at arbitrary times within the run."""
+        """``(xy (F, 2), yaw (F,))`` interpolated linearly at times (s) within the run: the
+        unwrapped yaw interpolates without a slerp."""
         xy = np.column_stack([np.interp(times, self.t, self.xy[:, i]) for i in range(2)])
         return xy, np.interp(times, self.t, self.yaw)
 
@@ -80,6 +86,8 @@ def _plan(robot: RobotSpec, duration_s: float, rng: np.random.Generator) -> list
     route = [np.array(p) for p in robot.route]
     moves: list[_Move] = []
     xy = route[0]
+    if len(route) == 1:  # a single waypoint: the robot stands there
+        return [_Move("stop", xy, xy, 0.0, 0.0, 0.0, 1.0, duration_s)]
     yaw = float(np.arctan2(*(route[1] - route[0])[::-1]))
     elapsed, lap = 0.0, 0
     while elapsed < duration_s:
@@ -113,7 +121,7 @@ def _plan(robot: RobotSpec, duration_s: float, rng: np.random.Generator) -> list
     return moves
 
 
-def drive(robot: RobotSpec, duration_s: float, rate_hz: float, rng) -> Trajectory:
+def drive(robot: RobotSpec, duration_s: float, rate_hz: float, rng) -> DrivenPath:
     """The true trajectory over ``duration_s`` sampled at ``rate_hz``."""
     moves = _plan(robot, duration_s, rng)
     ends = np.cumsum([m.duration for m in moves])
@@ -143,4 +151,4 @@ def drive(robot: RobotSpec, duration_s: float, rate_hz: float, rng) -> Trajector
         else:
             xy[sel] = m.xy0
             yaw[sel] = m.yaw0
-    return Trajectory(t=t, xy=xy, yaw=yaw, speed=speed, yaw_rate=yaw_rate)
+    return DrivenPath(t=t, xy=xy, yaw=yaw, speed=speed, yaw_rate=yaw_rate)

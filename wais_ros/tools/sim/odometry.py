@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wais_ros.tools.sim.drift_models import DriftParameters
-from wais_ros.tools.sim.motion import Trajectory
+from wais_ros.tools.sim.motion import DrivenPath
 
 
 @dataclass
@@ -32,7 +32,7 @@ class DriftedOdometry:
     jumps: np.ndarray
 
 
-def body_increments(truth: Trajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def body_increments(truth: DrivenPath) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(dx, dy, dyaw)`` of each step, in the body frame at the step's start."""
     d = np.diff(truth.xy, axis=0)
     c, s = np.cos(truth.yaw[:-1]), np.sin(truth.yaw[:-1])
@@ -50,7 +50,7 @@ def integrate(
     return xy, yaw
 
 
-def drift(truth: Trajectory, p: DriftParameters, rng: np.random.Generator) -> DriftedOdometry:
+def drift(truth: DrivenPath, p: DriftParameters, rng: np.random.Generator) -> DriftedOdometry:
     """The odometry a source with error model ``p`` reports along ``truth``."""
     dx, dy, dyaw = body_increments(truth)
     n = len(dx)

@@ -15,6 +15,7 @@ from wais_ros.core.bags.kit import RosbagsKit
 from wais_ros.core.bags.types import ros1_typestore
 from wais_ros.core.errors import WaisError
 from wais_ros.tools.sim.scenario import Scenario
+from wais_ros.tools.sim.uwb_spec import anchor_parameter
 
 
 class Ros1Kit(RosbagsKit):
@@ -56,7 +57,7 @@ def params_for(scenario: Scenario) -> dict:
     graph = {"radio_pose": [float(v) for v in radio.radio_pose]}
     if scenario.ap_mount_height > 0.0:  # the operator's tape measure: APs above the radio
         graph["ap_height"] = round(scenario.ap_mount_height - float(radio.radio_pose[2]), 3)
-    return {
+    params = {
         "csi_node": {"ros__parameters": {"rx_id": radio.rx_id}},
         "processing_node": {
             "ros__parameters": {
@@ -67,6 +68,16 @@ def params_for(scenario: Scenario) -> dict:
         },
         "wifi_graph_node": {"ros__parameters": graph},
     }
+    if scenario.uwb is not None:  # the operator's survey of the anchors, the tag's mounting
+        tag = scenario.uwb.tag
+        params["uwb_node"] = {
+            "ros__parameters": {
+                "anchors": anchor_parameter(scenario.uwb),
+                "tag_id": tag.id,
+                "tag_pose": [float(v) for v in tag.pose],
+            }
+        }
+    return params
 
 
 def write_params(path: Path, scenario: Scenario, seed: int) -> None:

@@ -6,20 +6,20 @@ file lists (mappings merge, lists replace), so ``office-calibrated`` is ``office
 different radio. Every problem is a :class:`ConfigError` naming the field.
 """
 
-import hashlib
-import sys
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
-from typing import Any
 
 import numpy as np
-import yaml
 
-from wais_ros.core.errors import ConfigError, WaisError
+from wais_ros.core.errors import WaisError
 from wais_ros.core.measurements import mac_from_str
 from wais_ros.core.subcarriers import supported_bandwidths
 from wais_ros.tools.sim.drift_models import drift_parameters
 from wais_ros.tools.sim.floorplan import FloorPlan, crossings
+from wais_ros.tools.sim.scenario_files import read_raw, resolve_scenario_path, scenario_dir
+from wais_ros.tools.sim.sections import Section
+from wais_ros.tools.sim.uwb_spec import UwbSpec, uwb_from_section
 
 
 @dataclass(frozen=True)
@@ -128,18 +128,12 @@ class Scenario:
     #: floor (m; 0 = not known), for wifi_graph_node's ap_height
     ap_mount_height: float = 0.0
     source: str = ""
+    #: UWB anchors and tags (the ``uwb:`` section), None without one
+    uwb: UwbSpec | None = None
 
 
 ODOMETRY_MODELS = ("vio", "lio", "wheel")
 CHIP_QUIRKS = ("none", "bcm4366c0")
-
-
-def scenario_dir() -> Path:
-    """The folder of the shipped scenario files (source tree, else the installed share)."""
-    here = Path(__file__).resolve().parents[3] / "config" / "scenarios"
-    if here.is_dir():
-        return here
-    return Path(sys.prefix) / "share" / "wais_ros" / "config" / "scenarios"
 
 
 def list_scenarios() -> dict[str, str]:
@@ -153,146 +147,13 @@ def list_scenarios() -> dict[str, str]:
     return out
 
 
-def resolve_scenario_path(name_or_path: str | Path) -> Path:
-    """A scenario file from a shipped name or a path; WaisError naming the choices if neither."""
-    text = str(name_or_path)
-    if text.endswith((".yaml", ".yml")) or "/" in text:
-        path = Path(text)
-        if not path.is_file():
-            raise WaisError(f"scenario file not found: {path}")
-        return path
-    path = scenario_dir() / f"{text}.yaml"
-    if not path.is_file():
-        known = ", ".join(sorted(p.stem for p in scenario_dir().glob("*.yaml")))
-        raise WaisError(f"unknown scenario '{text}' (known: {known})")
-    return path
-
-
-def _merge(base: dict, over: dict) -> dict:
-    """``over`` on top of ``base``: mappings merge recursively, anything else replaces."""
-    out = dict(base)
-    for key, value in over.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = value
-    return out
-
-
-def _read_raw(path: Path, seen: tuple[Path, ...] = ()) -> dict:
-    if path.resolve() in seen:
-        raise ConfigError(f"{path}: extends: circular ({' -> '.join(p.name for p in seen)})")
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}".replace("\n", " ")) from exc
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read: {exc}") from exc
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{path}: a scenario file must be a mapping")
-    parent = raw.pop("extends", None)
-    if parent is None:
-        return raw
-    if not isinstance(parent, str):
-        raise ConfigError(f"{path}: extends: must name a scenario")
-    parent_path = path.parent / f"{parent}.yaml"
-    if not parent_path.is_file():
-        parent_path = resolve_scenario_path(parent)
-    return _merge(_read_raw(parent_path, (*seen, path.resolve())), raw)
-
-
-def recording_digest(name_or_path: str | Path) -> str:
-    """A short digest of what a recording of this scenario is made from: the scenario file
-    (with what it extends) and the simulator's source. Caches of recordings key on it."""
-    raw = _read_raw(resolve_scenario_path(name_or_path))
-    digest = hashlib.sha256(yaml.safe_dump(raw, sort_keys=True).encode())
-    for source in sorted(Path(__file__).parent.glob("*.py")):
-        digest.update(source.read_bytes())
-    return digest.hexdigest()[:10]
-
-
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """A validated :class:`Scenario` from a shipped name or a YAML path."""
     path = resolve_scenario_path(name_or_path)
-    return scenario_from_mapping(_read_raw(path), source=str(path), default_name=path.stem)
+    return scenario_from_mapping(read_raw(path), source=str(path), default_name=path.stem)
 
 
 # ----------------------------------------------------------------------------- validation
-
-
-class _Section:
-    """A mapping being read, that knows its place in the file for error messages."""
-
-    def __init__(self, data: Any, where: str, source: str) -> None:
-        if not isinstance(data, dict):
-            raise ConfigError(f"{source}: {where}: must be a mapping")
-        self.data = data
-        self.where = where
-        self.source = source
-
-    def fail(self, key: str, what: str) -> ConfigError:
-        name = f"{self.where}.{key}" if self.where else key
-        return ConfigError(f"{self.source}: {name}: {what}")
-
-    def section(self, key: str) -> "_Section":
-        name = f"{self.where}.{key}" if self.where else key
-        return _Section(self.data.get(key, {}), name, self.source)
-
-    def get(self, key: str, default: Any = None) -> Any:
-        if key not in self.data:
-            if default is None:
-                raise self.fail(key, "missing")
-            return default
-        return self.data[key]
-
-    def number(
-        self, key: str, default: float | None = None, low: float | None = None, strict=False
-    ) -> float:
-        value = self.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(key, f"must be a number, got {value!r}")
-        if not np.isfinite(value):
-            raise self.fail(key, "must be finite")
-        if low is not None and (value <= low if strict else value < low):
-            raise self.fail(key, f"must be {'>' if strict else '>='} {low}, got {value}")
-        return float(value)
-
-    def fraction(self, key: str, default: float) -> float:
-        value = self.number(key, default, 0.0)
-        if value > 1.0:
-            raise self.fail(key, f"must be within 0..1, got {value}")
-        return value
-
-    def integer(self, key: str, default: int | None = None) -> int:
-        value = self.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(key, f"must be an integer, got {value!r}")
-        return value
-
-    def text(self, key: str, default: str | None = None, choices: tuple | None = None) -> str:
-        value = self.get(key, default)
-        if not isinstance(value, str) or not value:
-            raise self.fail(key, f"must be a non-empty string, got {value!r}")
-        if choices is not None and value not in choices:
-            raise self.fail(key, f"must be one of {', '.join(choices)}, got {value!r}")
-        return value
-
-    def vector(self, key: str, size: int | None = None, default: Any = None) -> tuple:
-        value = self.get(key, default)
-        ok = isinstance(value, list | tuple) and all(
-            isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v) for v in value
-        )
-        if not ok or (size is not None and len(value) != size):
-            n = f"{size} " if size is not None else ""
-            raise self.fail(key, f"must be a list of {n}finite numbers, got {value!r}")
-        return tuple(float(v) for v in value)
-
-    def items(self, key: str) -> list["_Section"]:
-        value = self.get(key)
-        name = f"{self.where}.{key}" if self.where else key
-        if not isinstance(value, list) or not value:
-            raise ConfigError(f"{self.source}: {name}: must be a non-empty list")
-        return [_Section(v, f"{name}[{i}]", self.source) for i, v in enumerate(value)]
 
 
 def _inside(point: tuple[float, ...], origin: tuple, size: tuple, tol: float = 1e-9) -> bool:
@@ -301,7 +162,7 @@ def _inside(point: tuple[float, ...], origin: tuple, size: tuple, tol: float = 1
 
 def scenario_from_mapping(raw: dict, source: str = "<scenario>", default_name="") -> Scenario:
     """A validated :class:`Scenario` from a parsed scenario file."""
-    top = _Section(raw, "", source)
+    top = Section(raw, "", source)
     floor = top.section("floor")
     origin = floor.vector("origin", 2, [0.0, 0.0])
     size = floor.vector("size", 2)
@@ -332,7 +193,9 @@ def scenario_from_mapping(raw: dict, source: str = "<scenario>", default_name=""
 
     aps = []
     macs = set()
-    for a in top.items("access_points"):
+    on_floor = partial(_inside, origin=origin, size=size)
+    uwb = uwb_from_section(top, materials, on_floor) if "uwb" in raw else None
+    for a in top.items("access_points") if uwb is None or raw.get("access_points") else []:
         mac = a.text("mac")
         try:
             mac_from_str(mac)
@@ -411,8 +274,8 @@ def scenario_from_mapping(raw: dict, source: str = "<scenario>", default_name=""
         if not _inside(p, origin, size):
             raise b.fail(f"route[{i}]", f"{list(p)} is outside the floor")
         route.append((float(p[0]), float(p[1])))
-    if len(route) < 2:
-        raise b.fail("route", "needs at least 2 waypoints")
+    if not route:
+        raise b.fail("route", "needs a waypoint (one: the robot stands there)")
     plan = FloorPlan.from_walls(walls, materials)
     points = np.array(route)
     blocked = crossings(points, np.roll(points, -1, axis=0), plan).any(axis=-1)
@@ -467,4 +330,5 @@ def scenario_from_mapping(raw: dict, source: str = "<scenario>", default_name=""
         odometry=odometry,
         ap_mount_height=ap_mount_height,
         source=source,
+        uwb=uwb,
     )

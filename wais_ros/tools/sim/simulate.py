@@ -24,18 +24,23 @@ from wais_ros.core.time import NS_PER_S
 from wais_ros.tools.sim.channel import channel_response, propagation_paths
 from wais_ros.tools.sim.drift_models import drift_parameters
 from wais_ros.tools.sim.floorplan import FloorPlan
-from wais_ros.tools.sim.motion import Trajectory, drive
+from wais_ros.tools.sim.motion import DrivenPath, drive
 from wais_ros.tools.sim.odometry import DriftedOdometry, drift
 from wais_ros.tools.sim.receiver import Receiver
 from wais_ros.tools.sim.recording import open_recording, output_paths, write_params
 from wais_ros.tools.sim.scenario import AccessPointSpec, Scenario, load_scenario
 from wais_ros.tools.sim.shadowing import ShadowingField
+from wais_ros.tools.sim.uwb_link import WALL_MAP, UwbLink, uwb_plan, wall_map_msg
 
 WINDOW_S = 10.0
 AP_MAP_PERIOD_S = 1.0
 WIFI = "rf_msgs/msg/Wifi"
 ODOMETRY = "nav_msgs/msg/Odometry"
 AP_MAP = "rf_msgs/msg/AccessPointMap"
+#: ``Wifi.fc``, as WiROS fills it from the Nexmon header: the first byte of the 802.11 frame
+#: control of the frame the CSI came from; an AP's downlink QoS data frame (type 2, subtype 8).
+#: Not a frequency: the centre frequency follows from ``chan`` (docs/FACTS.md section 3).
+QOS_DATA_FRAME_CONTROL = 0x88
 
 
 @dataclass
@@ -59,6 +64,9 @@ class SimulationSummary:
     odometry_ate_median_m: float
     bytes: int
     generation_s: float
+    #: UWB two-way ranges written, and exchanges lost (a frame's first path below threshold)
+    uwb_ranges: int = 0
+    uwb_lost: int = 0
 
 
 @dataclass
@@ -109,7 +117,7 @@ class _AccessPointLink:
 
 
 def _odometry_samples(
-    start_ns: int, truth: Trajectory, odom: DriftedOdometry
+    start_ns: int, truth: DrivenPath, odom: DriftedOdometry
 ) -> tuple[list[OdometrySample], list[OdometrySample]]:
     stamps = start_ns + np.round(truth.t * NS_PER_S).astype(np.int64)
     odo, gt = [], []
@@ -145,7 +153,7 @@ def _odometry_samples(
 def _receive_window(
     link: _AccessPointLink,
     sel: np.ndarray,
-    truth: Trajectory,
+    truth: DrivenPath,
     mount: RadioMount,
     plan: FloorPlan,
     scenario: Scenario,
@@ -187,12 +195,14 @@ class _Run:
     scenario: Scenario
     duration_s: float
     start_ns: int
-    truth: Trajectory
+    truth: DrivenPath
     odometry: list[OdometrySample]
     ground_truth: list[OdometrySample]
     links: list[_AccessPointLink]
     mount: RadioMount
     plan: FloorPlan
+    #: the UWB anchors' exchanges with the tag, None without UWB
+    uwb: UwbLink | None = None
 
 
 def _write_recording(run: _Run, path: Path, storage: str, ros1: bool, progress: bool) -> dict:
@@ -230,7 +240,12 @@ def _write_recording(run: _Run, path: Path, storage: str, ros1: bool, progress: 
                 events.append((int(odo_stamps[i]), 1, 0, "/ground_truth", ODOMETRY, gt_samples[i]))
             for k in np.arange(np.ceil(w0 / AP_MAP_PERIOD_S), np.ceil(w1 / AP_MAP_PERIOD_S)):
                 stamp = start_ns + round(k * AP_MAP_PERIOD_S * NS_PER_S)
-                events.append((stamp, 3, 0, "/ground_truth/access_points", AP_MAP, None))
+                if links:
+                    events.append((stamp, 3, 0, "/ground_truth/access_points", AP_MAP, None))
+                if run.uwb is not None:
+                    events.append((stamp, 6, 0, "/ground_truth/walls", WALL_MAP, None))
+            if run.uwb is not None:
+                events.extend(run.uwb.events(w0, w1, truth, start_ns))
             events.sort(key=lambda e: e[:3])
             for stamp, _, _, topic, msgtype, payload in events:
                 if topic == "/csi":
@@ -244,7 +259,7 @@ def _write_recording(run: _Run, path: Path, storage: str, ros1: bool, progress: 
                         rssi=rssi,
                         seq=(seq % 4096) * 16,
                         ap_id=link.index,
-                        fc=round(link.centre / 1e6),
+                        fc=QOS_DATA_FRAME_CONTROL,
                         rx_id=radio.rx_id,
                         msg_id=msg_id,
                         frame_id=radio.frame_id,
@@ -254,11 +269,26 @@ def _write_recording(run: _Run, path: Path, storage: str, ros1: bool, progress: 
                     msg = wifi_from_frame(kit, frame)
                 elif msgtype == ODOMETRY:
                     msg = odometry_msg(kit, payload)
+                elif msgtype == WALL_MAP:
+                    msg = wall_map_msg(kit, stamp, "map", plan)
+                elif topic.startswith("/uwb/"):
+                    build, item = payload
+                    msg = build(kit, item)
                 else:
                     msg = ap_map_msg(kit, stamp, "map", truth_aps)
                 writer.write(topic, msgtype, stamp, msg)
             bar.update(round(w1) - round(w0))
     return frames_written
+
+
+def _uwb_link(scenario: Scenario, plan: FloorPlan, duration: float, rng) -> UwbLink | None:
+    """The UWB exchanges of the run through the floor plan with UWB's wall losses."""
+    spec = scenario.uwb
+    if spec is None:
+        return None
+    materials = [w.material for w in scenario.walls]
+    excess = np.array([spec.materials[m].excess_delay_m for m in materials], dtype=np.float64)
+    return UwbLink(spec, uwb_plan(spec, plan, materials), excess, duration, rng)
 
 
 def _size(path: Path) -> int:
@@ -276,7 +306,7 @@ def simulate(
     duration_s: float | None = None,
     progress: bool = False,
 ) -> SimulationSummary:
-    """Write the recording of ``scenario`` for run ``seed`` to ``out`` (see INTERFACE.md)."""
+    """Write the recording of ``scenario`` for run ``seed`` to ``out`` (see docs/INTERFACE.md)."""
     started = time.perf_counter()
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
@@ -289,7 +319,8 @@ def simulate(
     if path.exists():
         raise WaisError(f"output already exists: {path}")
 
-    streams = np.random.SeedSequence(int(seed)).spawn(2 + len(scenario.access_points))
+    # the UWB stream last, so that adding UWB leaves every other stream as it was
+    streams = np.random.SeedSequence(int(seed)).spawn(3 + len(scenario.access_points))
     rng_motion, rng_odom = (np.random.default_rng(s) for s in streams[:2])
     truth = drive(scenario.robot, duration, scenario.odometry.rate_hz, rng_motion)
     odom = drift(
@@ -308,6 +339,9 @@ def simulate(
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         run = _Run(scenario, duration, start_ns, truth, odo_samples, gt_samples, links, mount, plan)
+        # UWB ranges while the written ground truth lasts (the windows end before `duration`)
+        last = float(truth.t[truth.t < duration][-1])
+        run.uwb = _uwb_link(scenario, plan, last, np.random.default_rng(streams[-1]))
         frames_written = _write_recording(run, path, storage, ros1, progress)
         write_params(params_path, scenario, int(seed))
     except OSError as exc:
@@ -332,4 +366,6 @@ def simulate(
         odometry_ate_median_m=float(np.median(err)),
         bytes=_size(path) + params_path.stat().st_size,
         generation_s=time.perf_counter() - started,
+        uwb_ranges=run.uwb.written if run.uwb else 0,
+        uwb_lost=run.uwb.lost if run.uwb else 0,
     )

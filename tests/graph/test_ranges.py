@@ -1,0 +1,199 @@
+"""UWB ranges in the graph: surveyed and unknown anchors, bias and scale, outliers, the window."""
+
+import numpy as np
+import pytest
+
+from tests.graph.world import make_world
+from wais_ros.core.errors import ConfigError
+from wais_ros.core.uwb import UwbRangeMeasurement
+from wais_ros.tools.evaluation.trajectory import trajectory_errors
+from wifi_graph_node.batch import batch_optimum
+from wifi_graph_node.config import GraphConfig
+from wifi_graph_node.graph import WifiGraph
+from wifi_graph_node.multilateration import multilaterate
+
+ANCHORS = {
+    "A0": np.array([-2.0, -1.0, 1.5]),
+    "A1": np.array([30.0, -2.0, 1.5]),
+    "A2": np.array([31.0, 22.0, 1.5]),
+    "A3": np.array([-3.0, 21.0, 1.5]),
+}
+TAG = np.array([0.2, 0.0, 0.5])
+
+
+def _ranges(world, bias=0.0, scale=0.0, outliers=0.0, sigma=0.05, period_s=0.25, seed=0):
+    """Ranges from the true tag (``TAG`` in base_link) to each anchor in turn."""
+    rng = np.random.default_rng(seed)
+    out = []
+    names = sorted(ANCHORS)
+    step = max(1, round(period_s * 20.0))  # the world's odometry runs at 20 Hz
+    for i, s in enumerate(world.truth[::step]):
+        name = names[i % len(names)]
+        yaw = 2.0 * np.arctan2(s.orientation[2], s.orientation[3])
+        tag = s.position + np.array(
+            [np.cos(yaw) * TAG[0] - np.sin(yaw) * TAG[1], np.sin(yaw) * TAG[0], TAG[2]]
+        )
+        distance = float(np.linalg.norm(ANCHORS[name] - tag))
+        measured = (1.0 + scale) * distance + bias + rng.normal(0.0, sigma)
+        if rng.random() < outliers:
+            measured += rng.uniform(2.0, 6.0)  # a reflected path, read long
+        out.append(UwbRangeMeasurement(s.stamp_ns, name, "T0", measured, sigma))
+    return out
+
+
+def _feed(graph, world, ranges, bearings=True, lag_ns=300_000_000):
+    """Odometry, and each bearing and range ``lag_ns`` after its stamp."""
+    events = sorted(
+        [(r.stamp_ns + lag_ns, 0, i) for i, r in enumerate(ranges)]
+        + ([(b.stamp_ns + lag_ns, 1, i) for i, b in enumerate(world.bearings)] if bearings else [])
+    )
+    out, k = [], 0
+    for o in world.odom:
+        while k < len(events) and events[k][0] <= o.stamp_ns:
+            _, kind, i = events[k]
+            graph.add_range(ranges[i]) if kind == 0 else graph.add_bearing(world.bearings[i])
+            k += 1
+        corrected = graph.add_odometry(o)
+        if corrected is not None:
+            out.append(corrected)
+    return out
+
+
+def _config(world, **overrides):
+    overrides.setdefault("tag_pose", [*TAG, 0.0, 0.0, 0.0])
+    return GraphConfig(radio_pose=world.radio_pose, **overrides)
+
+
+def _surveyed():
+    return [f"{n}={p[0]},{p[1]},{p[2]}" for n, p in ANCHORS.items()]
+
+
+@pytest.fixture(scope="module")
+def world():
+    return make_world(seed=3, duration_s=150.0, scale_error=0.03, yaw_bias_deg_per_min=4.0)
+
+
+def test_surveyed_anchors_pull_the_odometry_back_and_the_bias_is_estimated(world):
+    ranges = _ranges(world, bias=0.6, outliers=0.08)
+    g = WifiGraph(_config(world, anchors=_surveyed(), fixed_lag=0.0))
+    ours = trajectory_errors(_feed(g, world, ranges, bearings=False), world.truth)
+    odometry = trajectory_errors(world.odom, world.truth)
+    assert ours["ate_median_m"] < 0.15 < odometry["ate_median_m"]
+    assert g.range_biases()[""] == pytest.approx(0.6, abs=0.1)
+    assert g.counters["dropped/range_outlier"] > 0  # long reflected paths, gated
+    for name, position in g.uwb_anchors().items():
+        assert np.linalg.norm(position - ANCHORS[name]) < 0.05
+    # the batch optimum takes the bias variables (scalars) too
+    batch = batch_optimum(g)
+    assert np.isfinite(batch.error) and len(batch.path) == g.counters["keyframes"]
+
+
+def test_without_a_bias_state_the_same_ranges_fit_worse(world):
+    ranges = _ranges(world, bias=0.6)
+    runs = {}
+    for bias in ("common", "none"):
+        g = WifiGraph(_config(world, anchors=_surveyed(), fixed_lag=0.0, uwb_bias=bias))
+        runs[bias] = trajectory_errors(_feed(g, world, ranges, bearings=False), world.truth)
+    assert runs["common"]["ate_median_m"] < 0.5 * runs["none"]["ate_median_m"]
+
+
+def test_unknown_anchors_are_multilaterated_and_then_help(world):
+    ranges = _ranges(world, outliers=0.03)
+    g = WifiGraph(_config(world, uwb_bias="none", uwb_anchor_height=1.0))
+    ours = trajectory_errors(_feed(g, world, ranges, bearings=False), world.truth)
+    odometry = trajectory_errors(world.odom, world.truth)
+    assert g.counters["anchors_multilaterated"] == len(ANCHORS)
+    found = g.uwb_anchors()
+    assert sorted(found) == sorted(ANCHORS)
+    # a map of its own (its frame only as good as the start): the anchors' geometry is right
+    names = sorted(ANCHORS)
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            true = np.linalg.norm(ANCHORS[a][:2] - ANCHORS[b][:2])
+            assert np.linalg.norm(found[a][:2] - found[b][:2]) == pytest.approx(true, abs=0.3)
+    assert ours["ate_se2_median_m"] < 0.6 * odometry["ate_se2_median_m"]
+
+
+def test_a_range_scale_error_is_estimated_when_asked(world):
+    ranges = _ranges(world, bias=0.1, scale=0.05)
+    runs = {}
+    for scale in (True, False):
+        g = WifiGraph(_config(world, anchors=_surveyed(), fixed_lag=0.0, uwb_range_scale=scale))
+        runs[scale] = (trajectory_errors(_feed(g, world, ranges, False), world.truth), g)
+    assert runs[True][1].range_scale() == pytest.approx(0.05, abs=0.01)
+    assert runs[True][0]["ate_median_m"] < runs[False][0]["ate_median_m"]
+
+
+def test_ranges_beside_bearings_and_a_fixed_lag_that_forgets(world):
+    ranges = _ranges(world, bias=0.3)
+    g = WifiGraph(_config(world, anchors=_surveyed(), fixed_lag=20.0))
+    both = trajectory_errors(_feed(g, world, ranges), world.truth)
+    wifi = trajectory_errors(_feed(WifiGraph(_config(world)), world, []), world.truth)
+    assert both["ate_median_m"] < wifi["ate_median_m"]
+    ranges_state = g._ranges
+    kept = sum(len(a.ranges) for a in ranges_state._anchors.values())
+    assert 0 < kept < g.counters["ranges"] / 3  # the window's, not the run's
+    assert ranges_state.calibration.n_factors() < g.counters["keyframes"] / 3
+
+
+def test_a_rebuild_keeps_the_scalar_variables(world):
+    ranges = _ranges(world, bias=0.4)
+    g = WifiGraph(_config(world, anchors=_surveyed(), fixed_lag=0.0))
+    _feed(g, world, ranges, bearings=False)
+    before = g.range_biases()[""]
+    last = g._keyframes.last
+    g._smoother.recover(g._parts, last.stamp_ns)
+    assert g.counters["rebuilds"] == 1
+    key = g._ranges.calibration.latest_key("b")
+    assert g._smoother.scalar(key) == pytest.approx(before, abs=0.02)
+
+
+def test_no_ranges_change_nothing_of_the_wifi_answer():
+    world = make_world(seed=3, duration_s=60.0)
+    with_uwb = WifiGraph(_config(world, anchors=_surveyed()))
+    without = WifiGraph(_config(world, use_uwb=False))
+    assert [o.position.tolist() for o in _feed(with_uwb, world, [])] == [
+        o.position.tolist() for o in _feed(without, world, [])
+    ]
+
+
+def test_bad_and_late_ranges_are_counted_drops(world):
+    g = WifiGraph(_config(world))
+    stamp = world.odom[0].stamp_ns
+    g.add_range(UwbRangeMeasurement(stamp, "A0", "T0", float("nan")))
+    g.add_range(UwbRangeMeasurement(stamp, "A0", "T0", -1.0))
+    g.add_range(UwbRangeMeasurement(stamp, "", "T0", 3.0))
+    for o in world.odom[:200]:
+        g.add_odometry(o)
+    g.add_range(UwbRangeMeasurement(world.odom[10].stamp_ns, "A0", "T0", 3.0))
+    assert g.counters["dropped/bad_range"] == 3 and g.counters["dropped/late_range"] == 1
+    off = WifiGraph(_config(world, use_uwb=False))
+    off.add_range(UwbRangeMeasurement(stamp, "A0", "T0", 3.0))
+    assert off.counters["dropped/range_with_use_uwb_off"] == 1
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"uwb_bias": "sometimes"}, "uwb_bias"),
+        ({"uwb_bias": "none", "uwb_range_scale": True}, "uwb_range_scale"),
+        ({"anchors": ["A0=1,2"]}, "anchors"),
+        ({"tag_pose": [0.0, 0.0]}, "tag_pose"),
+        ({"uwb_range_sigma": 0.0}, "uwb_range_sigma"),
+        ({"uwb_bias_period": 60.0}, "uwb_bias_period"),
+    ],
+)
+def test_bad_uwb_parameters_are_named(world, overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        WifiGraph(_config(world, **overrides))
+
+
+def test_multilateration_needs_spread_and_a_fit():
+    anchor = np.array([3.0, 4.0, 2.0])
+    rng = np.random.default_rng(1)
+    tags = np.c_[rng.uniform(-5, 5, (30, 2)), np.zeros(30)]
+    ranges = np.linalg.norm(tags - anchor, axis=1)
+    assert np.allclose(multilaterate(tags, ranges, 2.0, 3.0), anchor, atol=1e-6)
+    line = np.c_[np.linspace(-5, 5, 30), np.zeros(30), np.zeros(30)]
+    assert multilaterate(line, np.linalg.norm(line - anchor, axis=1), 2.0, 3.0) is None
+    assert multilaterate(tags, rng.uniform(1.0, 20.0, 30), 2.0, 3.0) is None

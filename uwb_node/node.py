@@ -1,0 +1,111 @@
+"""uwb_node: publishes ``rf_msgs/UwbCir`` on ``uwb/cir`` and ``rf_msgs/UwbRange`` on ``uwb/range``,
+the tracked tag (``nav_msgs/Odometry``, map -> ``frame_id``) on ``uwb/pose`` and the mapped walls
+(``rf_msgs/WallMap``, latched) on ``uwb/walls``.
+
+QoS of both: RELIABLE + KEEP_ALL (``wais_ros.core.ros.qos.STREAM``), as ``csi``. The source
+(a DWM1001 over serial, a DecaRanging log, a recording) runs in its own thread; every range
+gets its sigma and reflections from its CIR (``uwb_node.ingest``), then goes to the back end
+(``uwb_node.backend``: LS fixes, the Kalman filter, the wall mapper). The counters go to
+``/diagnostics`` once a second and to the log as ``wais_ros.core.ros.diagnostics`` says.
+"""
+
+import sys
+import threading
+from threading import Event
+
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rf_msgs.msg import UwbCir, UwbRange, WallMap
+
+from uwb_node.backend import UwbBackEnd, pose_msg, wall_map_msg
+from uwb_node.config import UwbConfig
+from uwb_node.ingest import UwbIngest
+from uwb_node.sources import Measurement, open_source
+from wais_ros.core.counters import Counters
+from wais_ros.core.ros.diagnostics import CounterReporter
+from wais_ros.core.ros.kit import RclpyKit
+from wais_ros.core.ros.logging import LoggingBridge
+from wais_ros.core.ros.parameters import declare_config
+from wais_ros.core.ros.qos import LATCHED, PUBLISHER_EVENTS, STREAM
+from wais_ros.core.ros.run import NodeThread, run_node
+from wais_ros.core.uwb import UwbCirSample, uwb_cir_msg, uwb_range_msg
+
+
+class UwbNode(Node):
+    """Wires the configured UWB source to the ``uwb/cir`` and ``uwb/range`` publishers."""
+
+    def __init__(self) -> None:
+        super().__init__("uwb_node")
+        self.log_bridge = LoggingBridge(self, "uwb_node")
+        self.config = declare_config(self, UwbConfig)
+        self.ingest = UwbIngest(self.config)
+        self.kit = RclpyKit()
+        self.cir_publisher = self.create_publisher(
+            UwbCir, self.config.cir_topic, STREAM, event_callbacks=PUBLISHER_EVENTS
+        )
+        self.range_publisher = self.create_publisher(
+            UwbRange, self.config.range_topic, STREAM, event_callbacks=PUBLISHER_EVENTS
+        )
+        self.pose_publisher = self.create_publisher(
+            Odometry, self.config.pose_topic, STREAM, event_callbacks=PUBLISHER_EVENTS
+        )
+        self.walls_publisher = self.create_publisher(
+            WallMap, self.config.walls_topic, LATCHED, event_callbacks=PUBLISHER_EVENTS
+        )
+        self._backend_lock = threading.Lock()
+        self.backend_counters = Counters("uwb_node")
+        self.backend = UwbBackEnd(
+            self.config, self.ingest.anchors, self.config.tag_pose[2], self.backend_counters
+        )
+        self.reporter = CounterReporter(
+            self, self.ingest.counters.room, self._snapshot, self.config.summary_period
+        )
+        self.source = open_source(self.config, self.ingest, self._now_ns)
+        self._thread = NodeThread(self, "uwb_source", self._run)
+        self._thread.start()
+        where = self.config.port if self.config.source == "serial" else self.config.path
+        self.get_logger().info(
+            f"uwb_node: {self.config.source} {where}, publishing on "
+            f"{self.range_publisher.topic_name}, {self.cir_publisher.topic_name}, "
+            f"{self.pose_publisher.topic_name} and {self.walls_publisher.topic_name}"
+        )
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _snapshot(self) -> dict[str, int]:
+        with self._backend_lock:
+            backend = self.backend_counters.snapshot()
+        return {**self.ingest.snapshot(), **backend}
+
+    def _publish(self, items: list[Measurement]) -> None:
+        for item in items:
+            if isinstance(item, UwbCirSample):
+                self.cir_publisher.publish(uwb_cir_msg(self.kit, item))
+                continue
+            self.range_publisher.publish(uwb_range_msg(self.kit, item))
+            with self._backend_lock:
+                out = self.backend.range(item)
+            c = self.config
+            for pose in out.poses:
+                self.pose_publisher.publish(pose_msg(self.kit, pose, c.map_frame, c.frame_id))
+            if out.walls is not None:
+                msg = wall_map_msg(self.kit, item.stamp_ns, c.map_frame, out.walls)
+                self.walls_publisher.publish(msg)
+
+    def _run(self, stop: Event) -> None:
+        self.source.run(self._publish, stop)
+        if not stop.is_set():  # stopped: the ROS context may be gone already
+            self.get_logger().info(f"uwb_node: {self.config.source} finished")
+
+    def close(self) -> None:
+        """Stop the source thread (called by ``run_node`` on shutdown)."""
+        self._thread.stop()
+        # The ROS context may be shut down already (SIGINT): plain stderr, not /rosout.
+        print(self.ingest.counters.summary(), file=sys.stderr, flush=True)
+        print(self.backend_counters.summary(), file=sys.stderr, flush=True)
+        self.log_bridge.close()
+
+
+def main() -> int:
+    return run_node(UwbNode)

@@ -1,0 +1,172 @@
+"""The ranging's calibration states: a range bias (common or per link) and a range scale.
+
+Ranges read long: by a bias of the hardware and antennas, and, when the ranging clock runs
+fast, by a scale (Plaza: 7% at every distance, which a constant bias fits at one distance
+only). Each is a chain of scalar variables (keys ``b``, ``s``), a new one every
+``uwb_bias_period`` seconds of keyframes with ranges (one per keyframe cost 7 ms per update on
+the office), tied by a random walk (``uwb_bias_walk``, ``uwb_scale_walk`` per sqrt second).
+Living with the keyframes (a fixed lag marginalises each after its lag), nothing has to be kept
+alive; a chain whose last variable the solver no longer holds starts again from its last
+estimate with its prior's std.
+"""
+
+from dataclasses import dataclass
+from typing import Any
+
+import gtsam
+import numpy as np
+
+from wifi_graph_node.landmarks import LandmarkKind
+from wifi_graph_node.measurement import GraphParts, KeyframeStep
+
+BIAS_CHAR = "b"
+SCALE_CHAR = "s"
+#: variables of one chain kind per keyframe step at most (common: 1; per anchor: one each)
+_CHAIN_SLOTS = 64
+
+
+@dataclass
+class _Chain:
+    """One random walk of a scalar: its last variable and estimate."""
+
+    slot: int
+    key: int | None = None
+    stamp_ns: int = 0
+    value: float = 0.0
+
+
+class RangeCalibration:
+    """The bias and scale chains of the ranges (see the module docstring)."""
+
+    @staticmethod
+    def kinds() -> list[LandmarkKind]:
+        """The scalar variable kinds (their iSAM2 relinearisation thresholds)."""
+        return [
+            LandmarkKind("UWB range bias", BIAS_CHAR, 0.2, np.eye(1), dimension=1),
+            LandmarkKind("UWB range scale", SCALE_CHAR, 0.01, np.eye(1), dimension=1),
+        ]
+
+    def __init__(self, parts: GraphParts) -> None:
+        self._parts = parts
+        self.config = parts.config
+        #: key character -> chain name ("" = common) -> chain
+        self._chains: dict[str, dict[str, _Chain]] = {}
+        #: (keyframe index, factor) of every chain prior and random-walk step kept
+        self._factors: list[tuple[int, Any]] = []
+        self._keys: list[tuple[int, int]] = []
+        self._period_ns = round(parts.config.uwb_bias_period * 1e9)
+
+    def chain_of(self, anchor: str) -> str | None:
+        """The bias chain a range of ``anchor`` belongs to (None: no bias)."""
+        if self.config.uwb_bias == "none":
+            return None
+        return anchor if self.config.uwb_bias == "per_anchor" else ""
+
+    def keys(
+        self, bias_chain: str | None, step: KeyframeStep, new: list[Any]
+    ) -> tuple[int | None, int | None]:
+        """The bias and scale variables of a range entering at this step (None: not
+        estimated); new variables go into ``step.values``, their factors into ``new``."""
+        cfg = self.config
+        bias_key = scale_key = None
+        if bias_chain is not None:
+            bias_key = self._key(
+                bias_chain,
+                BIAS_CHAR,
+                cfg.uwb_bias_initial,
+                cfg.uwb_bias_sigma,
+                cfg.uwb_bias_walk,
+                step,
+                new,
+            )
+        if cfg.uwb_range_scale:
+            scale_key = self._key(
+                "", SCALE_CHAR, 0.0, cfg.uwb_scale_sigma, cfg.uwb_scale_walk, step, new
+            )
+        return bias_key, scale_key
+
+    def corrected(self, range_m: float, bias_chain: str | None) -> float:
+        """A range with the latest estimates of its bias and the scale taken out."""
+        bias = 0.0
+        if bias_chain is not None:
+            chain = self._chains.get(BIAS_CHAR, {}).get(bias_chain)
+            bias = chain.value if chain is not None else self.config.uwb_bias_initial
+        return (range_m - bias) / (1.0 + self.scale())
+
+    def biases(self) -> dict[str, float]:
+        """Bias chain name ("" = common) -> its latest estimate (metres)."""
+        return {name: chain.value for name, chain in self._chains.get(BIAS_CHAR, {}).items()}
+
+    def scale(self) -> float:
+        """The latest estimate of the range scale error (0 when not estimated)."""
+        chain = self._chains.get(SCALE_CHAR, {}).get("")
+        return chain.value if chain is not None else 0.0
+
+    def factors(self) -> list[Any]:
+        """Every prior and random-walk step kept (a rebuild, the batch optimum)."""
+        return [f for _, f in self._factors]
+
+    def n_factors(self) -> int:
+        return len(self._factors)
+
+    def forget_before(self, first_in_window: int) -> None:
+        """Drop the variables (initial values) and factors of keyframes left the window."""
+        self._factors = [(i, f) for i, f in self._factors if i >= first_in_window]
+        initial = self._parts.factor_log.initial
+        while self._keys and self._keys[0][0] < first_in_window:
+            _, key = self._keys.pop(0)
+            if initial.exists(key):
+                initial.erase(key)
+
+    def after_update(self) -> None:
+        """Keep each chain's latest estimate."""
+        smoother = self._parts.smoother
+        for chain in (c for chains in self._chains.values() for c in chains.values()):
+            if chain.key is not None and smoother.has(chain.key):
+                chain.value = smoother.scalar(chain.key)
+
+    def latest_key(self, char: str, name: str = "") -> int | None:
+        """The last variable of a chain (None before its first)."""
+        chain = self._chains.get(char, {}).get(name)
+        return chain.key if chain is not None else None
+
+    def _key(
+        self,
+        name: str,
+        char: str,
+        initial: float,
+        prior_sigma: float,
+        walk: float,
+        step: KeyframeStep,
+        new: list[Any],
+    ) -> int:
+        """This step's variable of a chain (created, tied to the last one by a random walk, or
+        by a prior at its last estimate when the solver no longer holds the last)."""
+        chains = self._chains.setdefault(char, {})
+        chain = chains.get(name)
+        if chain is None:
+            if len(chains) >= _CHAIN_SLOTS:
+                raise ValueError(f"more than {_CHAIN_SLOTS} range calibration chains")
+            chain = chains[name] = _Chain(len(chains), value=initial)
+        stamp = step.keyframe.stamp_ns
+        last = chain.key
+        held = last is not None and self._parts.smoother.holds(last, step.values)
+        if last is not None and held and stamp - chain.stamp_ns < self._period_ns:
+            return last
+        index = step.keyframe.index
+        key = int(gtsam.symbol(char, index * _CHAIN_SLOTS + chain.slot))
+        factor: Any
+        if last is not None and held:
+            dt = max((stamp - chain.stamp_ns) / 1e9, 1e-3)
+            noise = gtsam.noiseModel.Isotropic.Sigma(1, walk * np.sqrt(dt))
+            factor = gtsam.BetweenFactorDouble(last, key, 0.0, noise)
+        else:
+            noise = gtsam.noiseModel.Isotropic.Sigma(1, prior_sigma)
+            factor = gtsam.PriorFactorDouble(key, chain.value, noise)
+        step.values.insert(key, chain.value)
+        self._parts.factor_log.initial.insert(key, chain.value)
+        self._keys.append((index, key))
+        self._factors.append((index, factor))
+        new.append(factor)
+        chain.key, chain.stamp_ns = key, stamp
+        return key
