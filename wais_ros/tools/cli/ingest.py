@@ -167,33 +167,33 @@ def _require_output(writer: BagWriter, source: Path, counters: Counters, what: s
         raise WaisError(f"no {what} in {source}, nothing written ({counters.summary()})")
 
 
+def _report_written(out: str, counts: dict[str, int], notes: list[str], params: str) -> int:
+    """What a dataset ingest wrote: messages per topic, its notes, the params file and what it
+    holds."""
+    print(f"wrote {out}: " + ", ".join(f"{t} {n}" for t, n in sorted(counts.items())))
+    for note in notes:
+        print(f"note: {note}")
+    print(f"params: {Path(out) / 'params.yaml'} ({params})")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     source = Path(args.source)
     if args.format == "plaza":
         from wais_ros.tools.ingest_plaza import ingest_plaza
 
         counts, notes = ingest_plaza(source, args.out, args.storage)
-        print(f"wrote {args.out}: " + ", ".join(f"{t} {n}" for t, n in sorted(counts.items())))
-        for note in notes:
-            print(f"note: {note}")
-        print(f"params: {Path(args.out) / 'params.yaml'} (the beacons as anchors)")
-        return 0
+        return _report_written(args.out, counts, notes, "the beacons as anchors")
     if args.format == "librsf":
         from wais_ros.tools.ingest_librsf import ingest_librsf
 
         counts, notes = ingest_librsf(source, args.out, args.storage)
-        print(f"wrote {args.out}: " + ", ".join(f"{t} {n}" for t, n in sorted(counts.items())))
-        for note in notes:
-            print(f"note: {note}")
-        print(f"params: {Path(args.out) / 'params.yaml'} (the anchors, the graph's settings)")
-        return 0
+        return _report_written(args.out, counts, notes, "the anchors, the graph's settings")
     if args.format == "hanyang":
         from wais_ros.tools.ingest_hanyang import ingest_hanyang
 
         counts, _ = ingest_hanyang(source, args.out, args.storage)
-        print(f"wrote {args.out}: " + ", ".join(f"{t} {n}" for t, n in sorted(counts.items())))
-        print(f"params: {Path(args.out) / 'params.yaml'} (the anchors, the tag's height)")
-        return 0
+        return _report_written(args.out, counts, [], "the anchors, the tag's height")
     if not source.exists():
         raise WaisError(f"not found: {source}")
     if args.radiotap and (is_decaranging_log(source) or source.suffix == ".bag"):
