@@ -5,6 +5,12 @@ with bearings computed from the recording's ground truth plus noise and outliers
 own input model; the lead measures the final figures with the processing node's bearings).
 Every figure is a ratio against a baseline measured in the same run, its target beside it.
 
+Then ``office-uwb`` (issue 14): the same office with seven surveyed UWB anchors and the
+simulator's ranges (NLOS through walls), fed beside the same kind of bearings. Wi-Fi alone, UWB
+alone and both, each with odometry: ATE median, the similarity scale of the path (the scale
+error azimuth bearings cannot observe) and the update median against Wi-Fi alone in this run;
+both again with the range scale state (``uwb_range_scale``).
+
     python -m bench.graph [--keep DIR] [--outliers 0.2] [--sigma-deg 5]
 """
 
@@ -19,11 +25,13 @@ from pathlib import Path
 import numpy as np
 
 from wais_ros.core.bags.io import read_messages
-from wais_ros.core.config import load_config
+from wais_ros.core.config import load_config, read_params_file
 from wais_ros.core.geometry import azimuth_in_frame, pose_from_xyzrpy, pose_matrix
 from wais_ros.core.measurements import BearingMeasurement
 from wais_ros.core.messages import aps_from_map, odometry_from_msg
-from wais_ros.tools.evaluation.trajectory import ap_errors, trajectory_errors
+from wais_ros.core.trajectory import PoseTrajectory
+from wais_ros.core.uwb import range_from_msg
+from wais_ros.tools.evaluation.trajectory import ap_errors, associate, trajectory_errors
 from wifi_graph_node.ap_map import save_ap_map
 from wifi_graph_node.batch import batch_optimum
 from wifi_graph_node.config import GraphConfig
@@ -90,15 +98,24 @@ def _rss_mb() -> float:
         return int(f.read().split()[1]) * resource.getpagesize() / 1e6
 
 
-def run(rec: Recording, bearings, config: GraphConfig):
-    """Feed the graph as a live system would; returns (graph, real-time, memory MB/s)."""
+def run(rec: Recording, bearings, config: GraphConfig, ranges=()):
+    """Feed the graph as a live system would (bearings, then UWB ranges, each arriving
+    ``BEARING_LATENCY_NS`` after its stamp); returns (graph, real-time, memory MB/s)."""
     graph = WifiGraph(config)
+    events = sorted(
+        [(b.stamp_ns + BEARING_LATENCY_NS, 0, i) for i, b in enumerate(bearings)]
+        + [(r.stamp_ns + BEARING_LATENCY_NS, 1, i) for i, r in enumerate(ranges)]
+    )
     realtime, k = [], 0
     quarter = len(rec.odom) // 4
     rss_at = None
     for n, o in enumerate(rec.odom):
-        while k < len(bearings) and bearings[k].stamp_ns + BEARING_LATENCY_NS <= o.stamp_ns:
-            graph.add_bearing(bearings[k])
+        while k < len(events) and events[k][0] <= o.stamp_ns:
+            _, kind, i = events[k]
+            if kind == 0:
+                graph.add_bearing(bearings[i])
+            else:
+                graph.add_range(ranges[i])
             k += 1
         corrected = graph.add_odometry(o)
         if corrected is not None:
@@ -207,6 +224,80 @@ def ap_start_far_off(rec: Recording, bearings, offset_m: float, tmp: Path) -> tu
     )
 
 
+def similarity_scale(estimate: list, truth: list) -> float:
+    """The scale of the least-squares similarity (Umeyama, planar) taking the path onto the
+    truth: below 1, the path is that much too long."""
+    est, ref = associate(PoseTrajectory.from_samples(estimate), PoseTrajectory.from_samples(truth))
+    a = est.positions[:, :2] - est.positions[:, :2].mean(axis=0)
+    b = ref.positions[:, :2] - ref.positions[:, :2].mean(axis=0)
+    u, singular, vt = np.linalg.svd(b.T @ a)
+    sign = np.diag([1.0, np.sign(np.linalg.det(u @ vt))])
+    return float(np.trace(np.diag(singular) @ sign) / (a**2).sum())
+
+
+def evaluate_uwb(name: str, path: Path, rec: Recording, bearings) -> list[tuple]:
+    """Wi-Fi alone, UWB alone and both (each with odometry), with and without the range
+    scale state: ATE median, similarity scale, update median against Wi-Fi alone."""
+    ranges = [range_from_msg(m.msg) for m in read_messages(path, ["/uwb/range"])]
+    # the recording's surveyed anchors and tag, as it gives them to uwb_node
+    uwb = read_params_file(path / "params.yaml", "uwb_node")
+    rec = dataclasses.replace(
+        rec,
+        config=dataclasses.replace(
+            rec.config, anchors=list(uwb["anchors"]), tag_pose=list(uwb["tag_pose"])
+        ),
+    )
+    variants = (
+        ("Wi-Fi", bearings, (), {"use_uwb": False}),
+        ("UWB", [], ranges, {}),
+        ("Wi-Fi + UWB", bearings, ranges, {}),
+        ("UWB, range scale", [], ranges, {"uwb_range_scale": True}),
+        ("Wi-Fi + UWB, range scale", bearings, ranges, {"uwb_range_scale": True}),
+    )
+    print(f"\n{name}: {rec.duration_s:.0f} s, {len(bearings)} bearings, {len(ranges)} ranges")
+    print(
+        f"  {'with odometry':26s} {'ATE med':>8s} {'p90':>6s} {'scale':>7s} {'upd med':>8s}"
+        f" {'/ Wi-Fi':>8s} {'p99':>7s}  range bias, scale"
+    )
+    out = {}
+    for label, b, r, overrides in variants:
+        config = dataclasses.replace(rec.config, **overrides)
+        graph, realtime, _ = run(rec, b, config, r)
+        errors = trajectory_errors(realtime, rec.truth)
+        updates = np.array(graph.update_times_s) * 1e3
+        out[label] = (errors, similarity_scale(realtime, rec.truth), float(np.median(updates)))
+        errors, scale, median = out[label]
+        biases = ", ".join(f"{v:+.3f}" for v in graph.range_biases().values()) or "-"
+        print(
+            f"  {label:26s} {errors['ate_median_m']:8.3f} {errors['ate_p90_m']:6.3f}"
+            f" {scale:7.4f} {median:8.2f} {median / out['Wi-Fi'][2]:8.2f}"
+            f" {np.percentile(updates, 99):7.2f}  {biases} m, {graph.range_scale():+.4f}"
+        )
+    rows = []
+    for suffix in ("", ", range scale"):
+        errors, scale, median = out[f"Wi-Fi + UWB{suffix}"]
+        alone = min(out["Wi-Fi"][0]["ate_median_m"], out[f"UWB{suffix}"][0]["ate_median_m"])
+        fused = errors["ate_median_m"] / alone
+        rows += [
+            _row(f"{name}{suffix}: ATE median, both (m)", errors["ate_median_m"], "-", None),
+            _row(f"{name}{suffix}: both / best alone ATE median", fused, "< 1", fused < 1),
+            _row(
+                f"{name}{suffix}: |1 - similarity scale|",
+                abs(1 - scale),
+                "<= 0.005",
+                abs(1 - scale) <= 0.005,
+            ),
+            _row(f"{name}{suffix}: update median (ms)", median, "<= 5", median <= 5),
+            _row(
+                f"{name}{suffix}: update median / Wi-Fi alone",
+                median / out["Wi-Fi"][2],
+                "-",
+                None,
+            ),
+        ]
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.graph")
     parser.add_argument("--keep", type=Path, help="generate the recordings here (and keep them)")
@@ -229,10 +320,16 @@ def main(argv: list[str] | None = None) -> int:
                 first = dataclasses.replace(rec, odom=rec.odom[: len(rec.odom) // 3])
                 for offset in (5.0, 10.0):
                     rows.append(ap_start_far_off(first, bearings, offset, Path(tmpdir)))
+        path = root / "office-uwb"
+        if not (path / "metadata.yaml").exists():
+            simulate("office-uwb", 1, path)
+        rec = load(path)
+        bearings = truth_bearings(rec, args.sigma_deg, args.outliers)
+        rows += evaluate_uwb("office-uwb", path, rec, bearings)
     print(f"\n{'figure':52s} {'value':>8s}  target")
     for name, value, target, status in rows:
-        print(f"{name:52s} {value:8.2f}  {target:18s} {status}")
-    return 1 if any(r[3] != "ok" for r in rows) else 0
+        print(f"{name:52s} {value:8.3f}  {target:18s} {status}")
+    return 1 if any(r[3] == "MISSED" for r in rows) else 0
 
 
 if __name__ == "__main__":

@@ -43,7 +43,7 @@ processing_node:
     rx_chains: []
     # dBm; frames weaker than this are not used
     rssi_threshold: -65.0
-    # bearing algorithm: pcab, fft, music or spotfi
+    # bearing algorithm: pcab, fft, music, spotfi or ula_tof
     algo: "pcab"
     # folder of WiROS {rx_id}-{chan}.npy phase compensation
     compensation_dir: ""
@@ -213,8 +213,20 @@ wifi_graph_node:
     uwb_reinit_residual: 1.0
     # recent ranges the re-multilateration test looks at
     uwb_reinit_window: 40
-    # metres per sqrt(second); without odometry (wais run on ranges alone), the random walk that stands in for it between keyframes
+    # map walls from the ranges' reflections in the graph (virtual transmitters: the wall, the anchor and the pose in one factor per reflection) and publish them on uwb/walls; needs use_uwb
+    use_uwb_walls: false
+    # metres; std of a reflection's excess (its TDoA x c)
+    uwb_wall_sigma: 0.05
+    # metres; a reflection is a wall's when the wall predicts its excess this closely
+    uwb_wall_gate: 0.15
+    # reflections no wall explains that must agree on a new wall before it starts
+    uwb_wall_min_support: 40
+    # metres per sqrt(second); without odometry (range_only, or wais run on ranges alone), the random walk that stands in for it between keyframes
     range_only_walk: 0.5
+    # no odometry: odom_topic is not read and each UWB range gets a stand-in odometry message at its stamp (range_only_walk), as wais run does for a recording of ranges alone; needs use_uwb
+    range_only: false
+    # newest keyframes wais/path carries (0 = every keyframe since the start; wais run writes them all, for wais eval)
+    path_max_poses: 2000
     # seconds of keyframes an odometry scale error is fitted over (from the estimate the elevations and ranges shape) and taken out of the next steps; 0 = none
     odom_scale_window: 0.0
     # arrays at APs that measure the robot's bearing (its header.frame_id names the array), as 'FRAME=known|erroneous,x,y,z,yaw' in map or 'FRAME=unknown,z,yaw'
@@ -297,6 +309,10 @@ uwb_node:
     track_timeout_s: 3.0
     # tracker: 1-sigma of the velocity when a track starts, m/s
     track_initial_speed_sigma: 1.0
+    # tracker (range mode): prior 1-sigma of each anchor's own range offset beyond the common bias, then estimated as a state of the EKF; 0 = no per-link states
+    track_link_sigma_m: 0.03
+    # tracker: random walk of each per-link offset, m per sqrt(s)
+    track_link_walk: 0.002
     # walls: map walls from the ranges' reflections
     walls_enabled: true
     # walls: angle bin of the voting, degrees

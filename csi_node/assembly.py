@@ -9,12 +9,18 @@ section 4). The radio sends them back to back, so a frame is closed when
 - ``timeout_ns`` has passed since its first packet (by packet stamps, so a replay ends up with
   the same frames as the live run).
 
+Stamps that jump back in time (``wais_ros.core.time.jump_back_ns``: a live node's ROS clock under
+``use_sim_time`` with ``wais replay --loop``, a wall clock stepped back) start the assembly
+afresh: the frames waiting for packets are closed as they are (they would otherwise wait until
+the clock came back to them), said once in the log and counted ``restarts_on_time_jump``.
+
 Frames closed with fewer pairs than the fullest one are published too, counted ``incomplete``.
 The CSI is the WiROS 4x4 layout (docs/INTERFACE.md, docs/FACTS.md section 3):
 ``(n_sub, 4 rx, 4 tx)``, zeros for pairs not received, stamped with the receive time of the
 frame's first packet.
 """
 
+import logging
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
@@ -24,7 +30,9 @@ from csi_node.nexmon import PacketBatch
 from wais_ros.core.counters import Counters
 from wais_ros.core.measurements import CsiFrame
 from wais_ros.core.recent import RecentKeys
+from wais_ros.core.time import jump_back_ns
 
+logger = logging.getLogger(__name__)
 N_RX = 4
 N_TX = 4
 _NEVER = 1 << 63
@@ -86,6 +94,9 @@ class FrameAssembler:
         self._closed: dict[bytes, tuple[int, set[tuple[int, int]]]] = {}
         self._msg_id = 0
         self._next_expiry = _NEVER
+        #: the latest packet stamp, to tell a jump back in time (None: none since a restart)
+        self._latest_ns: int | None = None
+        self._jump_said = False
 
     def ap_id(self, txmac: bytes) -> int:
         """A small id per transmitter, by first appearance (stable for a given input)."""
@@ -117,6 +128,39 @@ class FrameAssembler:
         For readers of whole captures: a consumer that drops each frame before taking the
         next lets the next frame reuse its memory (64 KB each) instead of fresh pages.
         """
+        stamps = batch.stamp_ns
+        if not stamps:
+            return
+        top = max(stamps) if self._latest_ns is None else max(self._latest_ns, max(stamps))
+        if not jump_back_ns(min(stamps), top):  # the rule: no stamp far behind one before it
+            self._latest_ns = top
+            yield from self._stream(batch)
+            return
+        start = 0
+        for i, stamp in enumerate(stamps):
+            if back_ns := jump_back_ns(stamp, self._latest_ns):
+                yield from self._stream(_rows(batch, start, i))
+                yield from self._restart(back_ns)
+                start = i
+            self._latest_ns = max(stamp, self._latest_ns or stamp)
+        yield from self._stream(_rows(batch, start, len(stamps)))
+
+    def _restart(self, back_ns: int) -> list[CsiFrame]:
+        """The stamps jumped back ``back_ns``: close the waiting frames, forget the last ones."""
+        self.counters.count("restarts_on_time_jump")
+        if not self._jump_said:
+            self._jump_said = True
+            logger.warning(
+                f"CSI packet stamps jumped back {back_ns / 1e9:.1f} s (a replay looping, a clock "
+                "stepped back?): the frames waiting for packets are published as they are and "
+                "assembly starts again (said once; counted as restarts_on_time_jump)"
+            )
+        frames = self.flush()
+        self._closed.clear()
+        return frames
+
+    def _stream(self, batch: PacketBatch) -> Iterator[CsiFrame]:
+        """:meth:`stream` of packets whose stamps do not jump back."""
         filtering = bool(self.filter.macs or self.filter.channels)
         pending_by_mac, fullest, closed = self._pending, self._fullest, self._closed
         bw = batch.bw
@@ -133,7 +177,7 @@ class FrameAssembler:
             )
         ):
             if pending_by_mac and stamp > self._next_expiry:
-                yield from self.expire(stamp)
+                yield from self._expire(stamp)
             if filtering:
                 reason = self.filter.passes(mac, chan)
                 if reason is not None:
@@ -181,7 +225,13 @@ class FrameAssembler:
         return True
 
     def expire(self, now_ns: int) -> list[CsiFrame]:
-        """Frames whose first packet is more than the timeout older than ``now_ns``."""
+        """Frames whose first packet is more than the timeout older than ``now_ns``; every
+        waiting frame when ``now_ns`` jumped back in time from the packets' stamps."""
+        if back_ns := jump_back_ns(now_ns, self._latest_ns):
+            return self._restart(back_ns)
+        return self._expire(now_ns)
+
+    def _expire(self, now_ns: int) -> list[CsiFrame]:
         limit = now_ns - self.timeout_ns
         old = sorted((p.stamp_ns, mac) for mac, p in self._pending.items() if p.stamp_ns < limit)
         frames = [self._close(self._pending.pop(mac)) for _, mac in old]
@@ -191,9 +241,12 @@ class FrameAssembler:
         return frames
 
     def flush(self) -> list[CsiFrame]:
-        """Every pending frame (end of a recording), oldest first."""
+        """Every pending frame (end of a recording: the next, a loop's next pass, may start at
+        any time), oldest first."""
         pending = sorted(self._pending.values(), key=lambda p: p.stamp_ns)
         self._pending.clear()
+        self._next_expiry = _NEVER
+        self._latest_ns = None
         return [self._close(p) for p in pending]
 
     def _close(self, p: _Pending) -> CsiFrame:
@@ -248,3 +301,19 @@ class FrameAssembler:
             msg_id,
             self.frame_id,
         )
+
+
+def _rows(batch: PacketBatch, start: int, stop: int) -> PacketBatch:
+    """Packets ``start:stop`` of a batch."""
+    return PacketBatch(
+        batch.stamp_ns[start:stop],
+        batch.txmac[start:stop],
+        batch.seq[start:stop],
+        batch.core[start:stop],
+        batch.stream[start:stop],
+        batch.chan[start:stop],
+        batch.rssi[start:stop],
+        batch.fc[start:stop],
+        batch.bw,
+        batch.csi[start:stop],
+    )

@@ -9,7 +9,6 @@ log as ``wais_ros.core.ros.diagnostics`` says: each problem once, a summary ever
 
 from threading import Event
 
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 from rf_msgs.msg import Wifi
 
@@ -24,7 +23,7 @@ from wais_ros.core.ros.kit import RclpyKit
 from wais_ros.core.ros.logging import LoggingBridge
 from wais_ros.core.ros.parameters import declare_config
 from wais_ros.core.ros.qos import PUBLISHER_EVENTS, STREAM
-from wais_ros.core.ros.run import NodeThread, run_node
+from wais_ros.core.ros.run import NodeThread, publish_or_drop, run_node
 
 
 class CsiNode(Node):
@@ -69,13 +68,13 @@ class CsiNode(Node):
             counts["dropped/kernel_socket"] = kernel
         return counts
 
+    def _drop(self, reason: str) -> None:
+        with self.ingest.lock:
+            self.ingest.counters.drop(reason)
+
     def _publish(self, frames: list[CsiFrame]) -> None:
         for frame in frames:
-            try:
-                self.publisher.publish(wifi_from_frame(self.kit, frame))
-            except RCLError:  # "cannot publish data" (a burst, a slow reader): drop, go on
-                with self.ingest.lock:
-                    self.ingest.counters.drop("publish_failed")
+            publish_or_drop(self.publisher, wifi_from_frame(self.kit, frame), self._drop)
 
     def _run(self, stop: Event) -> None:
         self.source.run(self._publish, stop)

@@ -22,7 +22,7 @@ from csi_node.pcap import PcapReader
 from wais_ros.core.errors import WaisError
 from wais_ros.core.measurements import CsiFrame
 from wais_ros.core.messages import frame_from_wifi
-from wais_ros.core.time import NS_PER_S, s_to_ns
+from wais_ros.core.time import NS_PER_S, jump_back_ns, s_to_ns
 from wais_ros.core.topics import Root
 
 Emit = Callable[[list[CsiFrame]], None]
@@ -186,7 +186,7 @@ class UdpSource:
                 if waiting_until is not None:
                     now = self.now_ns()
                     emit(self.ingest.expire(now))
-                    if now > waiting_until:
+                    if now > waiting_until or jump_back_ns(now, waiting_until):
                         waiting_until = None
         finally:
             self.sock.close()

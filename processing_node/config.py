@@ -24,7 +24,7 @@ class ProcessingConfig(ReportingConfig):
         int,
     )
     rssi_threshold: float = param(-65.0, "dBm; frames weaker than this are not used")
-    algo: str = param("pcab", "bearing algorithm: pcab, fft, music or spotfi")
+    algo: str = param("pcab", "bearing algorithm: pcab, fft, music, spotfi or ula_tof")
     compensation_dir: str = param("", "folder of WiROS {rx_id}-{chan}.npy phase compensation")
     chip_quirks: str = param("none", "'bcm4366c0' applies that chip's empirical corrections")
     csi_topic: str = param(topics.CSI, "topic of the incoming CSI")

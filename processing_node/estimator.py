@@ -19,19 +19,18 @@ from processing_node.preprocessing import FramePreparer, Route, check_rx_chains
 from processing_node.quirks import check_chip_quirks
 from processing_node.search import search_for_array
 from processing_node.spotfi import SpotFi
+from processing_node.ula_tof import UlaTof
 from processing_node.window import ApWindow, Packet
 from wais_ros.core.array_geometry import antenna_positions
 from wais_ros.core.counters import Counters
 from wais_ros.core.errors import ConfigError
 from wais_ros.core.measurements import BearingMeasurement, CsiFrame, elevation_tangent
 from wais_ros.core.recent import RecentKeys
-from wais_ros.core.time import s_to_ns
+from wais_ros.core.time import jump_back_ns, s_to_ns
 
 logger = logging.getLogger(__name__)
-#: a frame this much (ns) older than its AP's last is a jump back in time, not a late frame
-TIME_JUMP_NS = 5 * 10**9
 
-ALGORITHMS = {cls.name: cls for cls in (Pcab, Fft2d, Music, SpotFi)}
+ALGORITHMS = {cls.name: cls for cls in (Pcab, Fft2d, Music, SpotFi, UlaTof)}
 #: frames prepared together at most (large batches fall out of the CPU caches)
 CHUNK = 64
 #: multipath moves the azimuth more than the elevation: on simulated `office` (seed 2, windows
@@ -243,7 +242,7 @@ class BearingEstimator:
         self.counters.count("frames")
         window = self._windows.get(frame.txmac)
         last = None if window is None else window.last_stamp_ns
-        if last is not None and frame.stamp_ns < last - TIME_JUMP_NS:
+        if back_ns := jump_back_ns(frame.stamp_ns, last):
             # a jump back in time (a replay looping, a clock reset): this AP starts afresh
             assert window is not None
             del self._windows[frame.txmac]
@@ -251,7 +250,7 @@ class BearingEstimator:
             if not self._jump_said:
                 self._jump_said = True
                 logger.warning(
-                    f"CSI stamps jumped back {(last - frame.stamp_ns) / 1e9:.1f} s (a replay "
+                    f"CSI stamps jumped back {back_ns / 1e9:.1f} s (a replay "
                     "looping, a clock reset?): the APs' windows start again (said once; "
                     "counted as windows_restarted_on_time_jump)"
                 )

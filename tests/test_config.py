@@ -102,9 +102,79 @@ def test_bad_params_files_are_clear_errors(tmp_path):
         read_params_file(tmp_path / "missing.yaml", "csi_node")
     broken = tmp_path / "broken.yaml"
     broken.write_text("csi_node: [unclosed")
-    with pytest.raises(ConfigError, match="not valid YAML"):
+    with pytest.raises(ConfigError, match="not valid YAML") as error:
         read_params_file(broken, "csi_node")
+    assert "\n" not in str(error.value) and "(line 1, column 20)" in str(error.value)
     wrong = tmp_path / "wrong.yaml"
     wrong.write_text("csi_node: {ros__parameters: 3}")
     with pytest.raises(ConfigError, match="must hold a ros__parameters mapping"):
         read_params_file(wrong, "csi_node")
+
+
+def _params_with_section(tmp_path: Path, section: str) -> Path:
+    path = tmp_path / "p.yaml"
+    path.write_text(yaml.safe_dump({section: {"ros__parameters": {"fixed_lag": 60.0}}}))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("section", "meant"),
+    [
+        ("wifi_graph_nod", "wifi_graph_node"),
+        ("wifi_grpah_node", "wifi_graph_node"),
+        ("Wifi-Graph-Node", "wifi_graph_node"),
+        ("wifi_graph", "wifi_graph_node"),
+        ("procesing_node", "processing_node"),
+        ("csi_nodes", "csi_node"),
+        ("ubw_node", "uwb_node"),
+        ("/robot1/wifi_graph_nod", "/robot1/wifi_graph_node"),
+    ],
+)
+def test_a_section_that_misspells_a_node_is_an_error(tmp_path, section, meant):
+    path = _params_with_section(tmp_path, section)
+    with pytest.raises(ConfigError, match=rf"section '{section}' .*\(did you mean {meant}\?\)"):
+        read_params_file(path, "wifi_graph_node")
+
+
+@pytest.mark.parametrize(
+    "section",
+    [
+        "/**",
+        "/*/wifi_graph_node",
+        "/robot1/wifi_graph_node",
+        "imu_node",
+        "usb_node",
+        "rsi_node",
+        "graph_node",
+        "wifi_node",
+        "robot_state_publisher",
+    ],
+)
+def test_sections_for_the_suite_wildcards_and_other_nodes_are_accepted(tmp_path, section):
+    path = _params_with_section(tmp_path, section)
+    expected = {"fixed_lag": 60.0} if section == "/**" else {}
+    assert read_params_file(path, "wifi_graph_node") == expected
+
+
+@pytest.mark.ros
+def test_wais_run_and_a_live_node_refuse_a_misspelled_section_alike(tmp_path, capsys):
+    import subprocess
+    import sys
+
+    from wais_ros.tools.cli.main import main
+
+    path = _params_with_section(tmp_path, "wifi_graph_nod")
+    bag = tmp_path / "bag"  # never read: the params are checked first
+    assert main(["run", str(bag), "--params", str(path), "--out", str(tmp_path / "o")]) == 2
+    said = capsys.readouterr().err.strip()
+    assert "did you mean wifi_graph_node?" in said and len(said.splitlines()) == 1
+    node = Path(sys.executable).parent / "wifi_graph_node"
+    proc = subprocess.run(
+        [str(node), "--ros-args", "--params-file", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert "section 'wifi_graph_nod' is for no node of the suite" in proc.stderr
+    assert "did you mean wifi_graph_node?" in proc.stderr

@@ -107,17 +107,14 @@ def test_the_graph_refuses_a_min_confidence_processing_node_refuses():
         WifiGraph(GraphConfig(min_confidence=2.0))
 
 
-def test_a_params_file_section_for_no_node_is_warned_about(tmp_path, caplog):
+def test_a_params_file_section_that_misspells_a_node_is_an_error(tmp_path):
     path = tmp_path / "params.yaml"
     path.write_text(
         "wifi_graph_nod:\n  ros__parameters:\n    fixed_lag: 60.0\n"
         "/robot1/csi_node:\n  ros__parameters:\n    port: 5501\n"
     )
-    with caplog.at_level(logging.WARNING):
-        assert read_params_file(path, "wifi_graph_node") == {}
-    warned = [r.getMessage() for r in caplog.records]
-    assert len(warned) == 1, warned
-    assert "'wifi_graph_nod'" in warned[0] and "did you mean wifi_graph_node" in warned[0]
+    with pytest.raises(ConfigError, match=r"'wifi_graph_nod'.*did you mean wifi_graph_node\?"):
+        read_params_file(path, "wifi_graph_node")
 
 
 @pytest.mark.ros
@@ -316,16 +313,13 @@ def test_a_second_graph_node_on_the_domain_is_warned_about_once(monkeypatch):
 
 
 @pytest.mark.ros
-def test_a_node_warns_about_a_params_file_section_for_no_node(
-    context, tmp_path, caplog, monkeypatch
-):
+def test_a_node_refuses_a_params_file_section_that_misspells_a_node(context, tmp_path, monkeypatch):
     path = tmp_path / "params.yaml"
     path.write_text("wifi_graph_nod:\n  ros__parameters:\n    fixed_lag: 60.0\n")
     monkeypatch.setattr(sys, "argv", ["wifi_graph_node", "--ros-args", "--params-file", str(path)])
     node = _node("sections")
     try:
-        with caplog.at_level(logging.WARNING):
+        with pytest.raises(ConfigError, match="section 'wifi_graph_nod' is for no node"):
             declare_config(node, GraphConfig)
     finally:
         node.destroy_node()
-    assert _warnings(caplog, "section 'wifi_graph_nod' is for no node of the suite")

@@ -3,6 +3,7 @@ pcapng records, ingests that write nothing (issue 15). Nothing half-written pass
 """
 
 import errno
+import logging
 import os
 import signal
 import struct
@@ -14,19 +15,21 @@ from pathlib import Path
 
 import pytest
 
-from tests.faults import SHARED_PCAP, WAIS, odom, write_odom
-from wais_ros.core.bags.io import INCOMPLETE, BagWriter, read_messages
+from tests.faults import SHARED_PCAP, WAIS, full_disk, odom, write_odom
+from wais_ros.core.bags.io import INCOMPLETE, BagWriter, read_messages, read_raw, topics_of
 from wais_ros.core.bags.kit import RosbagsKit
 from wais_ros.core.bags.recover import recover
 from wais_ros.core.errors import WaisError
+from wais_ros.core.measurements import OdometrySample
 from wais_ros.core.messages import odometry_msg
 from wais_ros.tools.cli.main import main
 
 ODOM = "nav_msgs/msg/Odometry"
 
 
-def _killed_writer(path: Path, n: int) -> None:
-    """A process that writes ``n`` odometry messages and is SIGKILLed before closing."""
+def _killed_writer(path: Path, n: int, backwards: bool = False) -> None:
+    """A process that writes ``n`` odometry messages (stamps going ``backwards`` if asked) and is
+    SIGKILLed before closing."""
     script = textwrap.dedent(
         f"""
         import os, signal
@@ -37,7 +40,7 @@ def _killed_writer(path: Path, n: int) -> None:
         from wais_ros.core.messages import odometry_msg
         kit = RosbagsKit()
         writer = BagWriter({str(path)!r}).__enter__()
-        for i in range({n}):
+        for i in (reversed(range({n})) if {backwards} else range({n})):
             s = 1_000_000_000 + i * 20_000_000
             o = OdometrySample(s, np.array([0.01 * i, 0.0, 0.0]), np.array([0.0, 0.0, 0.0, 1.0]))
             writer.write("/odom", "nav_msgs/msg/Odometry", s, odometry_msg(kit, o))
@@ -48,22 +51,87 @@ def _killed_writer(path: Path, n: int) -> None:
     assert proc.returncode == -signal.SIGKILL, proc.stderr
 
 
-def test_a_killed_writer_leaves_a_marked_recording_that_recover_completes(tmp_path, capsys):
+def _unfinished_warnings(caplog) -> list[str]:
+    return [r.getMessage() for r in caplog.records if "was not closed" in r.getMessage()]
+
+
+def test_an_unfinished_recording_is_read_with_one_warning_and_recover_completes_it(
+    tmp_path, capsys, caplog
+):
     bag = tmp_path / "killed"
     _killed_writer(bag, 5000)  # ~3 MB: some chunks reached the file, the last one did not
     assert (bag / INCOMPLETE).exists() and not (bag / "metadata.yaml").exists()
-    with pytest.raises(WaisError, match=r"unfinished recording.*wais recover"):
-        list(read_messages(bag))
-    assert main(["run", str(bag), "--out", str(tmp_path / "run"), "--quiet"]) == 2
-    assert "wais recover" in capsys.readouterr().err
+    with caplog.at_level(logging.WARNING):
+        stamps = [m.stamp_ns for m in read_messages(bag)]
+        assert topics_of(bag) == {"/odom": ODOM}
+        assert [m.stamp_ns for m in read_messages(bag, ["/odom"])] == stamps
+    assert 1000 < len(stamps) < 5000  # every closed chunk, in order, without the torn end
+    assert stamps == [odom(i)[0] for i in range(len(stamps))]
+    said = _unfinished_warnings(caplog)
+    assert len(said) == 1 and f"read {len(stamps)} messages" in said[0], said
+    assert f"`wais recover {bag}`" in said[0]
     with pytest.raises(WaisError, match=r"already exists: .*killed \(an unfinished recording"):
         BagWriter(bag)  # what a re-run into a killed run's output says
     assert main(["recover", str(bag)]) == 0
     assert "recovered" in capsys.readouterr().out
+    assert [m.stamp_ns for m in read_messages(bag)] == stamps
+    assert sorted(f.name for f in bag.iterdir()) == ["killed.mcap", "metadata.yaml"]
+    assert not (tmp_path / ".killed.recovering").exists()
+    assert main(["recover", str(bag)]) == 2  # complete now: nothing to recover
+    assert "is a complete recording: nothing to recover" in capsys.readouterr().err
+    not_mcap = tmp_path / "notes.txt"
+    not_mcap.write_text("x")
+    assert main(["recover", str(not_mcap)]) == 2
+    assert "is not an .mcap file" in capsys.readouterr().err
+
+
+def _killed_copy(source: Path, path: Path) -> None:
+    """A process that copies ``source`` message by message and is SIGKILLed before closing."""
+    script = textwrap.dedent(
+        f"""
+        import os, signal
+        from wais_ros.core.bags.io import BagWriter, read_raw
+        writer = BagWriter({str(path)!r}).__enter__()
+        for topic, msgtype, stamp, raw in read_raw({str(source)!r}):
+            writer.write_raw(topic, msgtype, stamp, raw)
+        os.kill(os.getpid(), signal.SIGKILL)
+        """
+    )
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+
+
+def test_wais_run_reads_an_unfinished_recording_as_its_repair_would(tmp_path):
+    sim = tmp_path / "sim"
+    assert main(["sim", "--scenario", "small", "--duration", "8", "--out", str(sim)]) == 0
+    killed, repaired = tmp_path / "killed", tmp_path / "repaired"
+    _killed_copy(sim, killed)
+    recover(killed, repaired)
+    params = str(sim / "params.yaml")
+    runs = {}
+    for name, bag in (("torn", killed), ("repaired", repaired)):
+        out = tmp_path / f"run-{name}"
+        runs[name] = subprocess.run(
+            [*WAIS, "run", str(bag), "--params", params, "--out", str(out), "--quiet"],
+            capture_output=True,
+            text=True,
+        )
+        assert runs[name].returncode == 0, runs[name].stderr
+    warned = [line for line in runs["torn"].stderr.splitlines() if "was not closed" in line]
+    assert len(warned) == 1 and "read " in warned[0] and "`wais recover" in warned[0]
+    assert "was not closed" not in runs["repaired"].stderr
+    assert "CSI frames" in runs["torn"].stdout
+    torn = [raw for t, _, _, raw in read_raw(tmp_path / "run-torn") if t == "/wais/odometry"]
+    whole = [raw for t, _, _, raw in read_raw(tmp_path / "run-repaired") if t == "/wais/odometry"]
+    assert torn and torn == whole  # the same messages, read the one way or the other
+
+
+def test_an_unfinished_recording_out_of_time_order_is_read_by_time(tmp_path):
+    bag = tmp_path / "killed"
+    _killed_writer(bag, 5000, backwards=True)
     stamps = [m.stamp_ns for m in read_messages(bag)]
-    assert 1000 < len(stamps) < 5000  # every closed chunk, in order, without the torn end
-    assert stamps == [odom(i)[0] for i in range(len(stamps))]
-    assert not (bag / INCOMPLETE).exists()
+    assert len(stamps) > 1000 and stamps == sorted(stamps)
+    assert stamps[-1] == odom(4999)[0]  # the first written, the latest in time
 
 
 def test_recover_a_bare_mcap_file_and_refuse_what_has_nothing(tmp_path):
@@ -115,8 +183,8 @@ def test_keep_partial_leaves_a_marked_recording(tmp_path):
         writer.write("/odom", ODOM, *_odom_msg(0))
         raise RuntimeError("stop")
     assert (bag / INCOMPLETE).exists()
-    with pytest.raises(WaisError, match="unfinished"):
-        list(read_messages(bag))
+    with pytest.raises(WaisError, match=r"nothing readable in .*no complete chunk"):
+        list(read_messages(bag))  # its only chunk was still in memory
 
 
 def _odom_msg(i: int) -> tuple[int, object]:
@@ -224,7 +292,7 @@ def test_a_failed_ingest_leaves_nothing_that_blocks_the_re_run(tmp_path, monkeyp
 
 
 @pytest.mark.ros
-def test_a_sigkilled_wais_record_is_recovered_and_replays(tmp_path):
+def test_a_sigkilled_wais_record_replays_with_a_warning_and_is_recovered(tmp_path):
     source, copy = tmp_path / "source", tmp_path / "copy"
     write_odom(source, n=5000)
     recorder = subprocess.Popen(
@@ -245,34 +313,33 @@ def test_a_sigkilled_wais_record_is_recovered_and_replays(tmp_path):
     finally:
         recorder.kill()
         recorder.communicate(timeout=30)
-    run = subprocess.run([*WAIS, "replay", str(copy)], capture_output=True, text=True)
-    assert run.returncode == 2 and f"wais recover {copy}" in run.stderr, run.stderr
+    run = subprocess.run(
+        [*WAIS, "replay", str(copy), "--rate", "100"], capture_output=True, text=True, timeout=120
+    )
+    assert run.returncode == 0, run.stderr
+    warned = run.stderr.strip().splitlines()
+    assert len(warned) == 1 and f"{copy} was not closed" in warned[0], run.stderr
+    n = int(warned[0].split("read ")[1].split()[0])
+    assert f"replayed {n} messages" in run.stdout and n > 1000
     recovered = subprocess.run([*WAIS, "recover", str(copy)], capture_output=True, text=True)
     assert recovered.returncode == 0, recovered.stderr
     stamps = [m.stamp_ns for m in read_messages(copy)]
-    assert len(stamps) > 1000 and stamps == sorted(stamps)
+    assert len(stamps) == n and stamps == sorted(stamps)
 
 
 @pytest.fixture
 def tiny_disk(tmp_path):
-    """A 512 kB tmpfs (root, as CI runs); the test is skipped where mounting is not allowed."""
-    disk = tmp_path / "disk"
-    disk.mkdir()
-    mount = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", "size=512k", "tmpfs", str(disk)], capture_output=True
-    )
-    if mount.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here: {mount.stderr.decode().strip()}")
-    yield disk
-    subprocess.run(["umount", "-l", str(disk)], check=False)
+    """A 512 kB disk: a tmpfs (root), a tmpfs in a user namespace, or injected ENOSPC."""
+    with full_disk(tmp_path / "disk") as disk:
+        yield disk
 
 
 @pytest.mark.ros
 def test_wais_record_on_a_full_disk_is_one_line_and_keeps_what_it_had(tmp_path, tiny_disk):
-    source, copy = tmp_path / "source", tiny_disk / "copy"
+    source, copy = tmp_path / "source", tiny_disk.path / "copy"
     write_odom(source, n=3000)
     recorder = subprocess.Popen(
-        [*WAIS, "record", str(copy), "--topics", "/odom"],
+        tiny_disk.wais("record", str(copy), "--topics", "/odom"),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -289,7 +356,7 @@ def test_wais_record_on_a_full_disk_is_one_line_and_keeps_what_it_had(tmp_path, 
     assert recorder.returncode == 2, err
     assert "Traceback" not in err and "No space left on device" in err
     assert f"`wais recover {copy}`" in err
-    assert (copy / INCOMPLETE).exists()
+    assert (tiny_disk.seen / "copy" / INCOMPLETE).exists()
 
 
 @pytest.mark.ros
@@ -373,3 +440,14 @@ def test_an_ingest_that_fills_the_disk_leaves_no_output(tmp_path, monkeypatch, c
     assert main(["ingest", str(SHARED_PCAP), "--out", str(out)]) == 2
     assert f"cannot write recording {out}: [Errno 28] No space left" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_message_its_type_cannot_hold_is_one_line_and_no_output(tmp_path):
+    bag = tmp_path / "far"
+    stamp, sample = odom(0)
+    far = OdometrySample(2**31 * 10**9, sample.position, sample.orientation)  # 2038 and after
+    said = r"cannot write recording .*/odom message at .*holds a"
+    with pytest.raises(WaisError, match=said), BagWriter(bag) as writer:
+        writer.write("/odom", ODOM, stamp, odometry_msg(RosbagsKit(), sample))
+        writer.write("/odom", ODOM, far.stamp_ns, odometry_msg(RosbagsKit(), far))
+    assert not bag.exists()

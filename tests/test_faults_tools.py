@@ -12,7 +12,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.faults import ROOT, SHARED_PCAP, WAIS, trajectory_bag
+from tests.faults import (
+    LIBRSF,
+    ROOT,
+    SHARED_PCAP,
+    WAIS,
+    FullDisk,
+    full_disk,
+    hanyang_case,
+    trajectory_bag,
+)
 from wais_ros.core.config import write_params_with
 from wais_ros.tools.cli.main import main
 
@@ -305,3 +314,56 @@ def test_replay_remapped_to_an_invalid_topic_name_is_one_line(tmp_path):
     )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     assert "cannot publish /odom as 'bad name': Invalid topic name" in proc.stderr
+
+
+# --- a full disk, made the way the machine allows; params files that do not fit -------------
+
+
+def test_a_full_disk_is_the_same_fault_in_each_way_it_can_be_made(tmp_path):
+    made = []
+    for mode in FullDisk.MODES:
+        try:
+            with full_disk(tmp_path / mode, mode) as disk:
+                out = str(disk.path / "sim")
+                sim = disk.wais("sim", "--scenario", "small", "--duration", "2", "--out", out)
+                proc = subprocess.run(sim, capture_output=True, text=True, timeout=300)
+                left = list(disk.seen.iterdir())
+        except RuntimeError:  # not allowed on this machine: the next way
+            continue
+        made.append(mode)
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr, (mode, proc.stderr)
+        last = proc.stderr.strip().splitlines()[-1]
+        assert f"cannot write recording {out}" in last and "No space left on device" in last
+        assert left == [], mode  # nothing half-written
+    assert "inject" in made and len(made) >= 1 + (os.geteuid() == 0)
+
+
+def _source_args(kind: str, tmp_path: Path) -> list[str]:
+    if kind == "sim":
+        return ["sim", "--scenario", "uwb-chamber", "--duration", "2"]
+    if kind == "hanyang":
+        return ["ingest", "--format", "hanyang", str(hanyang_case(tmp_path / "case"))]
+    if kind == "plaza":
+        import gtsam
+
+        prefix = gtsam.findExampleDataFile("Plaza1_TD.txt")[: -len("_TD.txt")]
+        return ["ingest", "--format", "plaza", prefix]
+    return ["ingest", "--format", "librsf", str(LIBRSF)]
+
+
+@pytest.mark.parametrize("kind", ["sim", "hanyang", "plaza", "librsf"])
+def test_a_params_file_that_does_not_fit_leaves_nothing(tmp_path, kind):
+    args = _source_args(kind, tmp_path)
+    reference = tmp_path / "reference"
+    reference.mkdir()
+    assert main([*args, "--out", str(reference / "out")]) == 0
+    files = {f.name: f.stat().st_size for f in (reference / "out").iterdir()}
+    marker = len("being written, or its writer failed\n")  # the INCOMPLETE marker's bytes
+    room = sum(files.values()) - files["params.yaml"] + marker + files["params.yaml"] // 2
+    with full_disk(tmp_path / "disk", "inject", size=room) as disk:
+        out = disk.path / "out"
+        proc = subprocess.run(disk.wais(*args, "--out", str(out)), capture_output=True, text=True)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    last = proc.stderr.strip().splitlines()[-1]
+    assert f"cannot write params file {out / 'params.yaml'}: No space left on device" in last
+    assert list(disk.path.iterdir()) == []  # no recording without its params, no partial file

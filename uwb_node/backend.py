@@ -4,11 +4,17 @@ out. One object for the node and ``wais run``, so both publish the same estimate
 Each range goes to the :class:`~uwb_node.localiser.UwbLocaliser` (fixes, bias, Kalman filter);
 its reflections, with the tag where the track puts it at the range's stamp (once the track's
 position sigma is under ``walls_max_tag_sigma_m``), to the :class:`~uwb_node.walls.WallMapper`,
-whose walls are re-derived every ``walls_update_period_s`` of range stamps. Also the messages:
+whose walls are re-derived every ``walls_update_period_s`` of range stamps. Stamps that jump
+back in time (``wais_ros.core.time.jump_back_ns``: a recording looped, a clock stepped back)
+start both afresh, said once and counted ``restarts_on_time_jump``, instead of every later range
+being refused as late. One tag is tracked: the first one heard (the node's ``tag_id`` filter
+chooses it); other tags' ranges are counted drops ``untracked_tag``, said once, instead of
+mixing into one track. Also the messages:
 ``nav_msgs/Odometry`` (map -> the tag's frame; position, velocity and their covariances;
 orientation unknown: identity with a large variance) and ``rf_msgs/WallMap``.
 """
 
+import logging
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -19,11 +25,13 @@ from uwb_node.localiser import LocaliserConfig, TagPose, UwbLocaliser
 from uwb_node.walls import MappedWall, WallConfig, WallMapper
 from wais_ros.core.counters import Counters
 from wais_ros.core.measurements import OdometrySample
-from wais_ros.core.messages import MessageKit, header, odometry_msg
-from wais_ros.core.time import NS_PER_S
+from wais_ros.core.messages import MessageKit, odometry_msg
+from wais_ros.core.time import NS_PER_S, jump_back_ns
 from wais_ros.core.uwb import UwbRangeMeasurement
+from wais_ros.core.walls import WALL_MAP as WALL_MAP  # the message builder: one copy, shared
+from wais_ros.core.walls import wall_map_msg as wall_map_msg
 
-WALL_MAP = "rf_msgs/msg/WallMap"
+logger = logging.getLogger(__name__)
 #: variance written for the orientation, which UWB ranges do not observe
 UNKNOWN_VARIANCE = 1e6
 
@@ -52,10 +60,29 @@ class UwbBackEnd:
         counters: Counters | None = None,
     ) -> None:
         self.counters = counters or Counters("uwb_backend")
+        self._setup = (config, anchors, tag_height)
         self.localiser = UwbLocaliser(config, anchors, tag_height, self.counters)
         self.walls_config = config
         self.mapper: WallMapper | None = None
         self._last_walls_ns: int | None = None
+        self._latest_ns: int | None = None
+        self._jump_said = False
+        self._tag: str | None = None
+        self._tag_said = False
+
+    def _restart(self, back_ns: int) -> None:
+        """The range stamps jumped back ``back_ns``: a new track and wall map."""
+        self.counters.count("restarts_on_time_jump")
+        if not self._jump_said:
+            self._jump_said = True
+            logger.warning(
+                f"UWB range stamps jumped back {back_ns / 1e9:.1f} s (a replay looping, a clock "
+                "stepped back?): the track and the wall map start again (said once; counted as "
+                "restarts_on_time_jump)"
+            )
+        self.localiser = UwbLocaliser(*self._setup, self.counters)
+        self.mapper = None
+        self._last_walls_ns = None
 
     def _tag_at(self, stamp_ns: int) -> np.ndarray | None:
         """The tag (3,) where the track puts it at ``stamp_ns``, None while it is unsettled."""
@@ -73,6 +100,22 @@ class UwbBackEnd:
 
     def range(self, measured: UwbRangeMeasurement) -> BackEndOutput:
         """One range, in stamp order."""
+        if self._tag is None:
+            self._tag = measured.tag_id
+        elif measured.tag_id != self._tag:
+            if not self._tag_said:
+                self._tag_said = True
+                logger.warning(
+                    f"UWB ranges of another tag ({measured.tag_id!r}; tracked: {self._tag!r}): "
+                    "only the first tag heard is tracked, set tag_id to choose (said once; "
+                    "counted as dropped untracked_tag)"
+                )
+            self.counters.drop("untracked_tag")
+            return BackEndOutput()
+        if back_ns := jump_back_ns(measured.stamp_ns, self._latest_ns):
+            self._restart(back_ns)
+            self._latest_ns = None
+        self._latest_ns = max(measured.stamp_ns, self._latest_ns or measured.stamp_ns)
         out = BackEndOutput(poses=self.localiser.range(measured))
         if not self.walls_config.walls_enabled:
             return out
@@ -117,25 +160,3 @@ def pose_msg(kit: MessageKit, pose: TagPose, frame_id: str, child_frame_id: str)
     twist[3:, 3:] = np.eye(3) * UNKNOWN_VARIANCE
     msg.twist.covariance = kit.f64_fixed(twist.reshape(36))
     return msg
-
-
-def wall_map_msg(kit: MessageKit, stamp_ns: int, frame_id: str, walls: list[MappedWall]) -> Any:
-    """``rf_msgs/WallMap`` of the mapped walls."""
-
-    def point(xy: np.ndarray) -> Any:
-        return kit.new("geometry_msgs/msg/Point", x=float(xy[0]), y=float(xy[1]), z=0.0)
-
-    items = [
-        kit.new(
-            "rf_msgs/msg/Wall",
-            id=w.id,
-            a=w.a,
-            b=w.b,
-            c=w.c,
-            start=point(w.start),
-            end=point(w.end),
-            sigma=w.sigma,
-        )
-        for w in walls
-    ]
-    return kit.new(WALL_MAP, header=header(kit, stamp_ns, frame_id), walls=items)

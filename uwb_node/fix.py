@@ -6,7 +6,8 @@ have NLOS outliers, always long). A common range bias (every link reads long by 
 antenna delays, a DW1000's low-SNR lateness) is an unknown when the anchors over-determine it
 (>= 4 anchors in 2D, >= 5 in 3D), optionally held by a prior (a running estimate). Anchors in
 one plane leave the tag's offset from that plane unobservable in sign: the fix is then 2D at a
-known tag height (``tag_height``). Plain numpy, no rclpy.
+known tag height (``tag_height``). The solver works in plain floats (a handful of ranges, where
+numpy's per-call overhead would be the cost); no rclpy.
 """
 
 import math
@@ -63,81 +64,136 @@ def coplanar(anchors: np.ndarray, tolerance_m: float) -> bool:
     return bool(singular[-1] / math.sqrt(len(a)) <= tolerance_m)
 
 
-def _initial(anchors: np.ndarray, ranges: np.ndarray, dims: int, z: float) -> np.ndarray:
-    """Linearised multilateration (each range's circle minus the mean circle), else the
-    anchors' centroid when that is singular."""
-    a = anchors[:, :dims]
-    r2 = ranges**2
-    if dims == 2:
-        r2 = r2 - (anchors[:, 2] - z) ** 2
-    A = 2.0 * (a - a.mean(axis=0))
-    b = (np.sum(a**2, axis=1) - r2) - np.mean(np.sum(a**2, axis=1) - r2)
-    solution, _, rank, _ = np.linalg.lstsq(A, b, rcond=None)
-    start: np.ndarray = solution if rank == dims else a.mean(axis=0)
-    return start
+#: one range in plain floats: anchor x, y, z, the range and its sigma
+_Row = tuple[float, float, float, float, float]
+
+
+def _cholesky_solve(
+    A: list[list[float]], B: list[list[float]], tolerance: float
+) -> list[list[float]] | None:
+    """``A X = B`` for a small symmetric positive-definite ``A`` (k x k, k <= 4; ``B`` k rows)
+    by Cholesky in plain floats (numpy's per-call overhead on a 3x3 is ten times the
+    arithmetic); None when a pivot is at most ``tolerance`` times ``A``'s largest diagonal."""
+    k = len(A)
+    floor = tolerance * max(A[i][i] for i in range(k))
+    L = [[0.0] * k for _ in range(k)]
+    for i in range(k):
+        for j in range(i + 1):
+            v = A[i][j] - sum(L[i][m] * L[j][m] for m in range(j))
+            if i == j:
+                if not v > floor:
+                    return None
+                L[i][i] = math.sqrt(v)
+            else:
+                L[i][j] = v / L[j][j]
+    Y = [row[:] for row in B]  # L Y = B, then L^T X = Y
+    for i in range(k):
+        Y[i] = [
+            (u - sum(L[i][m] * Y[m][n] for m in range(i))) / L[i][i] for n, u in enumerate(Y[i])
+        ]
+    for i in range(k - 1, -1, -1):
+        Y[i] = [
+            (u - sum(L[m][i] * Y[m][n] for m in range(i + 1, k))) / L[i][i]
+            for n, u in enumerate(Y[i])
+        ]
+    return Y
+
+
+def _initial(rows: list[_Row], dims: int, z: float) -> list[float] | None:
+    """Linearised multilateration (each range's circle minus the mean circle, least squares by
+    its normal equations), None when that is singular."""
+    points = [(ax, ay, az)[:dims] for ax, ay, az, _, _ in rows]
+    c = [
+        sum(v * v for v in p) - r * r + ((az - z) ** 2 if dims == 2 else 0.0)
+        for p, (_, _, az, r, _) in zip(points, rows, strict=True)
+    ]
+    n = len(rows)
+    centre = [sum(p[a] for p in points) / n for a in range(dims)]
+    c_mean = sum(c) / n
+    A = [[2.0 * (p[a] - centre[a]) for a in range(dims)] for p in points]
+    b = [v - c_mean for v in c]
+    normal = [[sum(row[a] * row[e] for row in A) for e in range(dims)] for a in range(dims)]
+    rhs = [[sum(row[a] * v for row, v in zip(A, b, strict=True))] for a in range(dims)]
+    solution = _cholesky_solve(normal, rhs, 1e-12)
+    return [v[0] for v in solution] if solution is not None else None
 
 
 def _solve(
-    anchors: np.ndarray,
-    ranges: np.ndarray,
-    sigmas: np.ndarray,
-    x: np.ndarray,
+    rows: list[_Row],
+    x: list[float],
     dims: int,
     z: float,
     bias_prior: tuple[float, float] | None,
     huber: float,
     iterations: int = 30,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[list[float], list[list[float]] | None, list[float]]:
     """Levenberg-Marquardt on the Huber cost from ``x`` (position, then the bias when
-    ``bias_prior`` is given): the solution, its covariance and the residuals."""
-    n_bias = 0 if bias_prior is None else 1
-    J = np.ones((len(ranges), dims + n_bias))  # d(prediction)/dx; the bias column stays 1
-    point = np.full(3, z)
+    ``bias_prior`` is given): the solution, its covariance (None: singular) and the residuals.
+    Plain floats: a fix has a handful of ranges and at most 4 unknowns."""
+    with_bias = bias_prior is not None
+    k = dims + (1 if with_bias else 0)
+    mean, sigma = bias_prior if bias_prior is not None else (0.0, math.inf)
+    prior_info = 1.0 / sigma**2
 
-    def linearise(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-        point[:dims] = x[:dims]
-        delta = point - anchors
-        distance = np.maximum(np.sqrt(np.einsum("ij,ij->i", delta, delta)), 1e-9)
-        bias = x[dims] if n_bias else 0.0
-        residuals = ranges - bias - distance
-        J[:, :dims] = delta[:, :dims] / distance[:, None]
-        scaled = np.abs(residuals) / sigmas
-        inside = scaled <= huber
-        cost = float(np.sum(np.where(inside, 0.5 * scaled**2, huber * scaled - 0.5 * huber**2)))
-        weight = np.where(inside, 1.0, huber / np.maximum(scaled, 1e-12)) / sigmas**2
-        info = J.T @ (weight[:, None] * J)
-        gradient = J.T @ (weight * residuals)
-        if bias_prior is not None:
-            mean, sigma = bias_prior
-            info[dims, dims] += 1.0 / sigma**2
-            gradient[dims] += (mean - bias) / sigma**2
+    def linearise(x: list[float]) -> tuple[float, list[list[float]], list[float], list[float]]:
+        """Huber on r / sigma: cost 0.5 s^2 inside, huber s - 0.5 huber^2 beyond; weight
+        min(1, huber / s) / sigma^2 in the normal equations."""
+        px, py = x[0], x[1]
+        pz = x[2] if dims == 3 else z
+        bias = x[dims] if with_bias else 0.0
+        info = [[0.0] * k for _ in range(k)]
+        gradient = [0.0] * k
+        residuals, cost = [], 0.0
+        for ax, ay, az, r, s in rows:
+            dx, dy, dz = px - ax, py - ay, pz - az
+            distance = max(math.sqrt(dx * dx + dy * dy + dz * dz), 1e-9)
+            residual = r - bias - distance
+            residuals.append(residual)
+            scaled = abs(residual) / s
+            clipped = min(scaled, huber)
+            cost += clipped * (scaled - 0.5 * clipped)
+            weight = huber / max(scaled, huber) / (s * s)
+            j = [dx / distance, dy / distance, dz / distance][:dims] + [1.0] * (k - dims)
+            for a in range(k):
+                wa = weight * j[a]
+                gradient[a] += wa * residual
+                row = info[a]
+                for b in range(a, k):
+                    row[b] += wa * j[b]
+        for a in range(k):
+            for b in range(a):
+                info[a][b] = info[b][a]
+        if with_bias:
+            info[dims][dims] += prior_info
+            gradient[dims] += (mean - bias) * prior_info
             cost += 0.5 * ((bias - mean) / sigma) ** 2 if math.isfinite(sigma) else 0.0
         return cost, info, gradient, residuals
 
     cost, info, gradient, residuals = linearise(x)
     damping = 1e-6  # Gauss-Newton while the cost falls, damped when it does not
-    eye = np.eye(len(x))
     for _ in range(iterations):
-        scale = info * eye + 1e-9 * eye
-        try:
-            step = np.linalg.solve(info + damping * scale, gradient)
-        except np.linalg.LinAlgError:
+        damped = [
+            [v + (damping * (v + 1e-9) if a == b else 0.0) for b, v in enumerate(row)]
+            for a, row in enumerate(info)
+        ]
+        solved = _cholesky_solve(damped, [[g] for g in gradient], 0.0)
+        if solved is None:
             break
-        trial = linearise(x + step)
+        step = [v[0] for v in solved]
+        trial_x = [u + v for u, v in zip(x, step, strict=True)]
+        trial = linearise(trial_x)
         if trial[0] <= cost:
             gain = cost - trial[0]
-            x, (cost, info, gradient, residuals) = x + step, trial
+            x, (cost, info, gradient, residuals) = trial_x, trial
             damping = max(damping / 10.0, 1e-9)
-            if float(step @ step) < 1e-8 or gain <= 1e-9 * cost:  # 0.1 mm, or no gain left
+            if sum(v * v for v in step) < 1e-8 or gain <= 1e-9 * cost:  # 0.1 mm, or no gain
                 break
         else:
             damping *= 10.0
             if damping > 1e6:
                 break
-    try:
-        covariance = np.linalg.inv(info)
-    except np.linalg.LinAlgError:
-        covariance = np.full_like(info, np.inf)
+    identity = [[1.0 if a == b else 0.0 for b in range(k)] for a in range(k)]
+    covariance = _cholesky_solve(info, identity, 0.0)
     return x, covariance, residuals
 
 
@@ -181,36 +237,36 @@ def ls_fix(
         mean, sigma = bias_prior if bias_prior is not None else (0.0, math.inf)
         prior = (mean, sigma if sigma > 0 else config.fix_bias_prior_sigma_m)
     z = tag_height if dims == 2 else 0.0
+    table = np.column_stack([anchors, ranges, s]).tolist()
     while True:
         idx = np.flatnonzero(inliers)
+        rows = [tuple(table[i]) for i in idx]
         if initial is not None:
-            x0 = np.asarray(initial, dtype=np.float64)[:dims].copy()
-        else:
-            x0 = _initial(anchors[idx], ranges[idx], dims, z)
+            x0 = [float(v) for v in np.asarray(initial)[:dims]]
+        else:  # linearised multilateration, else the anchors' centroid
+            x0 = _initial(rows, dims, z) or [float(v) for v in anchors[idx, :dims].mean(axis=0)]
         if prior is not None:
-            x0 = np.append(x0, prior[0] if math.isfinite(prior[1]) else 0.0)
-        x, covariance, residuals = _solve(
-            anchors[idx], ranges[idx], s[idx], x0, dims, z, prior, config.fix_huber_sigma
-        )
-        scaled = np.abs(residuals) / s[idx]
-        worst = int(np.argmax(scaled))
+            x0.append(prior[0] if math.isfinite(prior[1]) else 0.0)
+        solution, covariance, residuals = _solve(rows, x0, dims, z, prior, config.fix_huber_sigma)
+        scaled = [abs(r) / row[4] for r, row in zip(residuals, rows, strict=True)]
+        worst = max(range(len(scaled)), key=scaled.__getitem__)
         if scaled[worst] <= config.fix_outlier_sigma or len(idx) <= needed:
             break
         inliers[idx[worst]] = False
-    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(covariance))):
+    if covariance is None or not all(
+        math.isfinite(v) for v in [*solution, *(c for row in covariance for c in row)]
+    ):
         return None
-    position = np.append(x[:2], z) if dims == 2 else x[:3].copy()
+    point = [*solution[:2], z] if dims == 2 else solution[:3]
     full = np.zeros((3, 3))
-    full[:dims, :dims] = covariance[:dims, :dims]
-    point_delta = position - anchors
-    bias = float(x[dims]) if prior is not None else 0.0
-    all_residuals = ranges - bias - np.linalg.norm(point_delta, axis=1)
+    full[:dims, :dims] = [row[:dims] for row in covariance[:dims]]
+    bias = solution[dims] if prior is not None else 0.0
     return Fix(
-        position=position,
+        position=np.array(point),
         covariance=full,
         bias_m=bias,
-        bias_sigma_m=math.sqrt(max(covariance[dims, dims], 0.0)) if prior is not None else math.inf,
-        residuals_m=all_residuals,
+        bias_sigma_m=math.sqrt(max(covariance[dims][dims], 0.0)) if prior is not None else math.inf,
+        residuals_m=np.array([row[3] - bias - math.dist(point, row[:3]) for row in table]),
         inliers=inliers,
         dims=dims,
     )

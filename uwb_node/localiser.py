@@ -8,7 +8,8 @@ in ``track_mode: fix``, is the tracker's observation. Each fix holds the bias at
 estimate (a prior of ``fix_bias_prior_sigma_m``): the ranges' own information on it, the prior
 taken out, says whether the geometry pins it (inside the anchors) or trades it against the
 range direction (far outside), and only the pinned estimates feed the running one. In
-``track_mode: range`` every range updates the tracker at its own stamp. Plain numpy, no rclpy.
+``track_mode: range`` every range updates the tracker at its own stamp, each known anchor with
+its own range offset as a state (:attr:`link_offsets`). Plain numpy, no rclpy.
 """
 
 import math
@@ -79,16 +80,30 @@ class UwbLocaliser:
         self.dims = 2 if (config.fix_2d or planar) else 3
         self.tag_height = tag_height if self.dims == 2 else math.nan
         self.counters = counters or Counters("uwb_localiser")
-        self.tracker = KalmanTracker(config, self.dims)
+        #: per-link offset states (range mode): each known anchor's index
+        self._links = (
+            {a: i for i, a in enumerate(sorted(anchors))} if config.track_mode == "range" else {}
+        )
+        self.tracker = KalmanTracker(config, self.dims, len(self._links))
         self.biases: deque[float] = deque(maxlen=_BIAS_HISTORY)
+        self._bias_m = 0.0  # their median, kept as they change (each range reads it)
         self.fixes = 0
         self._refused = 0  # fixes in a row the track disagreed with
         self._cycle = _Cycle()
+        index = [0, 1, 2][: self.dims] + [3, 4, 5][: self.dims]
+        self._pose_index = np.ix_(index, index)  # the tracker's P in a TagPose's (6, 6)
 
     @property
     def bias_m(self) -> float:
         """The running common range bias (0 until a fix estimated it)."""
-        return float(np.median(self.biases)) if self.biases else 0.0
+        return self._bias_m
+
+    @property
+    def link_offsets(self) -> dict[str, float]:
+        """Each anchor's own range offset beyond the common bias, as the tracker estimates it
+        (empty without per-link states)."""
+        offsets = self.tracker.offsets
+        return {a: float(offsets[i]) for a, i in self._links.items() if i < len(offsets)}
 
     def _fix(self, cycle: _Cycle) -> Fix | None:
         ranges = list(cycle.anchors.values())
@@ -107,6 +122,7 @@ class UwbLocaliser:
             if free_info >= 1.0 / held**2:
                 free = (fix.bias_m / fix.bias_sigma_m**2 - prior[0] / held**2) / free_info
                 self.biases.append(free)
+                self._bias_m = float(np.median(self.biases))
         if fix is not None:
             self.fixes += 1
             self.counters.count("fix")
@@ -121,8 +137,7 @@ class UwbLocaliser:
         velocity = np.zeros(3)
         velocity[:d] = t.velocity
         covariance = np.zeros((6, 6))
-        index = [0, 1, 2][:d] + [3, 4, 5][:d]
-        covariance[np.ix_(index, index)] = t.P
+        covariance[self._pose_index] = t.P[: 2 * d, : 2 * d]
         self.counters.count("pose")
         return TagPose(int(t.stamp_ns or 0), position, velocity, covariance, fix)
 
@@ -133,7 +148,7 @@ class UwbLocaliser:
         fix = self._fix(cycle)
         if fix is None:
             return None
-        stamp = int(np.mean(cycle.stamps))
+        stamp = sum(cycle.stamps) // len(cycle.stamps)  # exact in integers
         t = self.tracker
         if not t.started or t.stale(stamp) or self._refused >= _RESTART_AFTER:
             self._refused = 0
@@ -169,7 +184,7 @@ class UwbLocaliser:
         self._cycle.stamps.append(measured.stamp_ns)
         if self.config.track_mode == "range" and self.tracker.started:
             out += self._range_update(measured, position)
-        if self.anchors and set(self._cycle.anchors) >= set(self.anchors):
+        if self.anchors and self._cycle.anchors.keys() >= self.anchors.keys():
             pose = self._close_cycle()  # every anchor heard: no need to wait for the next
             out += [pose] if pose is not None else []
         return out
@@ -181,7 +196,8 @@ class UwbLocaliser:
         sigma = measured.range_sigma_m or self.config.fix_range_sigma_m
         value = measured.range_m - self.bias_m
         z = self.tag_height
-        if self.tracker.update_range(measured.stamp_ns, anchor, value, sigma, z):
+        link = self._links.get(measured.anchor_id)
+        if self.tracker.update_range(measured.stamp_ns, anchor, value, sigma, z, link):
             return [self._pose(None)]
         self.counters.drop("gated_range")
         return []

@@ -6,7 +6,9 @@ QoS of both: RELIABLE + KEEP_ALL (``wais_ros.core.ros.qos.STREAM``), as ``csi``.
 (a DWM1001 over serial, a DecaRanging log, a recording) runs in its own thread; every range
 gets its sigma and reflections from its CIR (``uwb_node.ingest``), then goes to the back end
 (``uwb_node.backend``: LS fixes, the Kalman filter, the wall mapper). The counters go to
-``/diagnostics`` once a second and to the log as ``wais_ros.core.ros.diagnostics`` says.
+``/diagnostics`` once a second and to the log as ``wais_ros.core.ros.diagnostics`` says. A
+message the middleware cannot take is a counted drop (``publish_failed``); a source that dies (a
+serial port unplugged) ends the node with status 1 (``wais_ros.core.ros.run.NodeThread``).
 """
 
 import sys
@@ -27,7 +29,7 @@ from wais_ros.core.ros.kit import RclpyKit
 from wais_ros.core.ros.logging import LoggingBridge
 from wais_ros.core.ros.parameters import declare_config
 from wais_ros.core.ros.qos import LATCHED, PUBLISHER_EVENTS, STREAM
-from wais_ros.core.ros.run import NodeThread, run_node
+from wais_ros.core.ros.run import NodeThread, publish_or_drop, run_node
 from wais_ros.core.uwb import UwbCirSample, uwb_cir_msg, uwb_range_msg
 
 
@@ -79,19 +81,20 @@ class UwbNode(Node):
         return {**self.ingest.snapshot(), **backend}
 
     def _publish(self, items: list[Measurement]) -> None:
+        drop, c = self.ingest.drop, self.config
         for item in items:
             if isinstance(item, UwbCirSample):
-                self.cir_publisher.publish(uwb_cir_msg(self.kit, item))
+                publish_or_drop(self.cir_publisher, uwb_cir_msg(self.kit, item), drop)
                 continue
-            self.range_publisher.publish(uwb_range_msg(self.kit, item))
+            publish_or_drop(self.range_publisher, uwb_range_msg(self.kit, item), drop)
             with self._backend_lock:
                 out = self.backend.range(item)
-            c = self.config
             for pose in out.poses:
-                self.pose_publisher.publish(pose_msg(self.kit, pose, c.map_frame, c.frame_id))
+                msg = pose_msg(self.kit, pose, c.map_frame, c.frame_id)
+                publish_or_drop(self.pose_publisher, msg, drop)
             if out.walls is not None:
                 msg = wall_map_msg(self.kit, item.stamp_ns, c.map_frame, out.walls)
-                self.walls_publisher.publish(msg)
+                publish_or_drop(self.walls_publisher, msg, drop)
 
     def _run(self, stop: Event) -> None:
         self.source.run(self._publish, stop)

@@ -34,6 +34,8 @@ Clock = Callable[[], int]
 SHELL_START_S = 1.0
 #: serial read timeout: bounds how late a stop is noticed
 READ_TIMEOUT_S = 0.2
+#: bytes a DWM1001 line can hold (``lec`` with 15 anchors: ~600); longer is no report
+MAX_LINE_BYTES = 4096
 
 
 def _feed(ingest: UwbIngest, item: Measurement) -> Measurement | None:
@@ -119,8 +121,10 @@ class BagSource:
 class SerialSource:
     """A DWM1001 tag's UART shell: ``lec`` reports, one range per anchor, stamped on arrival.
 
-    Counters: ``lec_lines``; drops ``bad_lec_line`` (a line that is not a whole report; the
-    shell's prompt and echo are skipped).
+    Counters: ``lec_lines``; drops ``bad_lec_line`` (a line that is not a whole report: noise,
+    a wrong baud rate, a garbled report; the shell's prompt and echo are skipped),
+    ``overlong_line`` (``MAX_LINE_BYTES`` without an end of line). A line cut by the read
+    timeout waits for its rest. A port that goes away (unplugged) raises: the node ends.
     """
 
     def __init__(self, config: UwbConfig, ingest: UwbIngest, now_ns: Clock) -> None:
@@ -166,8 +170,16 @@ class SerialSource:
     def run(self, emit: Emit, stop: threading.Event) -> None:
         try:
             self._start_reports(stop)
+            start = b""  # a line the read timeout cut, waiting for its rest
             while not stop.is_set():
                 raw = self.port.readline()
+                if not raw.endswith(b"\n"):  # nothing yet, or cut by the timeout
+                    start += raw
+                    if len(start) > MAX_LINE_BYTES:
+                        self.ingest.drop("overlong_line")
+                        start = b""
+                    continue
+                raw, start = start + raw, b""
                 if not raw.strip():
                     continue
                 stamp = self.now_ns()

@@ -10,6 +10,11 @@ in the mean and white with ``accel_sigma``, so ``Q = B B^T accel_sigma^2`` (eq. 
   ``R`` its variance), so each range counts at its own instant instead of a whole TDMA cycle
   smeared into one fix while the tag moves.
 
+In range mode each link (anchor) may also carry its own range offset as a state, a slow random
+walk (``track_link_sigma_m``, ``track_link_walk``): real DW1000 links differ by a few cm (antenna
+delays), which far outside a small anchor layout turns the track sideways. Near the anchors the
+geometry separates the offsets from the position; far out they hold what was learnt there.
+
 Both gate the innovation (NIS over ``gate_sigma^2``: an NLOS range or a broken fix is refused,
 counted by the caller). Plain numpy, no rclpy.
 """
@@ -45,20 +50,42 @@ class TrackerConfig:
     track_initial_speed_sigma: float = param(
         1.0, "tracker: 1-sigma of the velocity when a track starts, m/s"
     )
+    track_link_sigma_m: float = param(
+        0.03,
+        "tracker (range mode): prior 1-sigma of each anchor's own range offset beyond the common "
+        "bias, then estimated as a state of the EKF; 0 = no per-link states",
+    )
+    track_link_walk: float = param(
+        0.002, "tracker: random walk of each per-link offset, m per sqrt(s)"
+    )
 
 
 class KalmanTracker:
-    """``x = [p, v]`` with its covariance ``P``; started by a fix (:meth:`start`)."""
+    """``x = [p, v, o]`` with its covariance ``P``; started by a fix (:meth:`start`). ``o``:
+    one range offset per link (``links``, when ``track_link_sigma_m`` > 0), a random walk that a
+    range to that link's anchor reads on top of the distance; kept across track restarts (it
+    belongs to the anchor and the tag, not to the track)."""
 
-    def __init__(self, config: TrackerConfig, dims: int) -> None:
+    def __init__(self, config: TrackerConfig, dims: int, links: int = 0) -> None:
         if config.track_mode not in MODES:
             raise ValueError(f"track_mode: '{config.track_mode}' is not one of {MODES}")
         self.config, self.dims = config, dims
-        self.x = np.zeros(2 * dims)
-        self.P = np.eye(2 * dims)
+        self.links = links if config.track_link_sigma_m > 0 else 0
+        n = 2 * dims + self.links
+        self.x = np.zeros(n)
+        self.P = np.eye(n)
+        self.P[2 * dims :, 2 * dims :] *= config.track_link_sigma_m**2
         self.stamp_ns: int | None = None
         self.last_update_ns: int | None = None
-        self.H = np.hstack([np.eye(dims), np.zeros((dims, dims))])
+        self.H = np.eye(dims, n)
+        # Q's non-zero entries, the diagonals of its pp, pv, vp and vv blocks and the offsets',
+        # as strided slices of the flattened P (basic slices: no fancy-index copies)
+        self._q_diagonals = [
+            slice(start, start + (dims - 1) * (n + 1) + 1, n + 1)
+            for start in (0, dims, dims * n, dims * n + dims)
+        ]
+        start = 2 * dims * (n + 1)
+        self._link_diagonal = slice(start, start + max(self.links - 1, 0) * (n + 1) + 1, n + 1)
 
     @property
     def started(self) -> bool:
@@ -67,11 +94,14 @@ class KalmanTracker:
     def start(self, stamp_ns: int, position: np.ndarray, covariance: np.ndarray) -> None:
         """A new track at a fix: the velocity unknown (``track_initial_speed_sigma``)."""
         d = self.dims
-        self.x = np.zeros(2 * d)
+        offsets, offsets_P = self.x[2 * d :].copy(), self.P[2 * d :, 2 * d :].copy()
+        self.x = np.zeros(2 * d + self.links)
         self.x[:d] = position[:d]
-        self.P = np.zeros((2 * d, 2 * d))
+        self.x[2 * d :] = offsets
+        self.P = np.zeros((len(self.x), len(self.x)))
+        self.P[2 * d :, 2 * d :] = offsets_P
         self.P[:d, :d] = covariance[:d, :d]
-        self.P[d:, d:] = np.eye(d) * self.config.track_initial_speed_sigma**2
+        self.P[d : 2 * d, d : 2 * d] = np.eye(d) * self.config.track_initial_speed_sigma**2
         self.stamp_ns = self.last_update_ns = int(stamp_ns)
 
     def stale(self, stamp_ns: int) -> bool:
@@ -80,16 +110,25 @@ class KalmanTracker:
             return True
         return (stamp_ns - self.last_update_ns) / NS_PER_S > self.config.track_timeout_s
 
-    def matrices(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The paper's ``F``, ``B`` and ``Q = B B^T accel_sigma^2`` for a step of ``dt``."""
+    def _propagate(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Eqs. 5-6 over ``dt``: ``F x`` and ``F P F^T + Q`` with the paper's ``F = [[I, dt I],
+        [0, I]]`` and ``Q = B B^T accel_sigma^2``, ``B = [dt^2 / 2 I, dt I]``, written out by
+        blocks (the 4x4 or 6x6 products cost more in numpy's call overhead than in arithmetic)."""
         d = self.dims
-        F = np.eye(2 * d)
-        F[:d, d:] = dt * np.eye(d)
-        B = np.zeros((2 * d, d))
-        B[:d] = 0.5 * dt**2 * np.eye(d)
-        B[d:] = dt * np.eye(d)
-        Q = B @ B.T * self.config.track_accel_sigma**2
-        return F, B, Q
+        x, P = self.x.copy(), self.P.copy()
+        x[:d] += dt * x[d : 2 * d]
+        P[:d] += dt * P[d : 2 * d]  # F P: the position rows gain dt times the velocity rows
+        P[:, :d] += dt * P[:, d : 2 * d]  # (F P) F^T, the same on the columns
+        b_p, b_v, q = 0.5 * dt**2, dt, self.config.track_accel_sigma**2
+        flat = P.reshape(-1)  # a view: the copy is C-contiguous
+        pp, pv, vp, vv = self._q_diagonals
+        flat[pp] += b_p * b_p * q
+        flat[pv] += b_p * b_v * q
+        flat[vp] += b_v * b_p * q
+        flat[vv] += b_v * b_v * q
+        if self.links:
+            flat[self._link_diagonal] += self.config.track_link_walk**2 * dt
+        return x, P
 
     def predict(self, stamp_ns: int) -> bool:
         """Eqs. 5-6 up to ``stamp_ns`` (u = 0 in the mean); False when ``stamp_ns`` is older."""
@@ -97,9 +136,7 @@ class KalmanTracker:
             return False
         dt = (stamp_ns - self.stamp_ns) / NS_PER_S
         if dt > 0:
-            F, _, Q = self.matrices(dt)
-            self.x = F @ self.x
-            self.P = F @ self.P @ F.T + Q
+            self.x, self.P = self._propagate(dt)
             self.stamp_ns = int(stamp_ns)
         return True
 
@@ -111,11 +148,9 @@ class KalmanTracker:
         """Whether a fix passes the gate of the track predicted to ``stamp_ns`` (no update)."""
         if self.stamp_ns is None or stamp_ns < self.stamp_ns:
             return False
-        F, _, Q = self.matrices((stamp_ns - self.stamp_ns) / NS_PER_S)
+        x, P = self._propagate((stamp_ns - self.stamp_ns) / NS_PER_S)
         d = self.dims
-        innovation = position[:d] - self.H @ F @ self.x
-        S = self.H @ (F @ self.P @ F.T + Q) @ self.H.T + covariance[:d, :d]
-        return self._gate(innovation, S)
+        return self._gate(position[:d] - x[:d], P[:d, :d] + covariance[:d, :d])
 
     def _correct(self, innovation: np.ndarray, H: np.ndarray, R: np.ndarray, stamp_ns: int) -> bool:
         """Eqs. 8-10 unless the innovation fails the gate."""
@@ -139,28 +174,37 @@ class KalmanTracker:
         return self._correct(innovation, self.H, covariance[:d, :d], stamp_ns)
 
     def update_range(
-        self, stamp_ns: int, anchor: np.ndarray, range_m: float, sigma_m: float, z: float
+        self,
+        stamp_ns: int,
+        anchor: np.ndarray,
+        range_m: float,
+        sigma_m: float,
+        z: float,
+        link: int | None = None,
     ) -> bool:
-        """One range (bias removed) to ``anchor`` (3,); in 2D the tag sits at height ``z``."""
+        """One range (bias removed) to ``anchor`` (3,); in 2D the tag sits at height ``z``;
+        ``link`` the index of its per-link offset (None: none, or no per-link states)."""
         if not self.predict(stamp_ns):
             return False
         d = self.dims
-        delta = np.full(3, z) if d == 2 else np.zeros(3)
-        delta[:d] = self.x[:d]
-        delta -= anchor
-        distance = max(math.sqrt(float(delta @ delta)), 1e-6)
-        h = np.zeros(2 * d)  # H: the range's gradient (a row)
-        h[:d] = delta[:d] / distance
+        dx, dy = self.x[0] - anchor[0], self.x[1] - anchor[1]
+        dz = (z if d == 2 else self.x[2]) - anchor[2]
+        distance = max(math.sqrt(dx * dx + dy * dy + dz * dz), 1e-6)
+        h = np.zeros(len(self.x))  # H: the range's gradient (a row)
+        h[:d] = (dx / distance, dy / distance, dz / distance)[:d]
+        offset = 0.0
+        if self.links and link is not None:
+            h[2 * d + link] = 1.0
+            offset = self.x[2 * d + link]
         # eqs. 8-10 with a scalar observation: S = H P H^T + R, K = P H^T / S
         Ph = self.P @ h
         S = float(h @ Ph) + sigma_m**2
-        innovation = range_m - distance
+        innovation = range_m - distance - offset
         if innovation**2 > self.config.track_gate_sigma**2 * S:
             return False
         K = Ph / S
         self.x = self.x + K * innovation
-        P = self.P - np.outer(K, Ph)
-        self.P = 0.5 * (P + P.T)
+        self.P = self.P - np.outer(Ph, Ph) / S  # P - K H P, exactly symmetric in this order
         self.last_update_ns = int(stamp_ns)
         return True
 
@@ -170,8 +214,14 @@ class KalmanTracker:
 
     @property
     def velocity(self) -> np.ndarray:
-        return self.x[self.dims :].copy()
+        return self.x[self.dims : 2 * self.dims].copy()
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """The per-link range offsets (empty without per-link states)."""
+        return self.x[2 * self.dims :].copy()
 
     def speed_sigma(self) -> float:
         """RMS 1-sigma of the velocity (how settled the track is)."""
-        return math.sqrt(float(np.trace(self.P[self.dims :, self.dims :])) / self.dims)
+        d = self.dims
+        return math.sqrt(float(np.trace(self.P[d : 2 * d, d : 2 * d])) / d)

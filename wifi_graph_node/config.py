@@ -198,10 +198,34 @@ class GraphConfig(ReportingConfig):
         1.0, "metres; an unknown anchor whose recent ranges miss it by more is re-multilaterated"
     )
     uwb_reinit_window: int = param(40, "recent ranges the re-multilateration test looks at")
+    use_uwb_walls: bool = param(
+        False,
+        "map walls from the ranges' reflections in the graph (virtual transmitters: the wall, "
+        "the anchor and the pose in one factor per reflection) and publish them on uwb/walls; "
+        "needs use_uwb",
+    )
+    uwb_wall_sigma: float = param(0.05, "metres; std of a reflection's excess (its TDoA x c)")
+    uwb_wall_gate: float = param(
+        0.15, "metres; a reflection is a wall's when the wall predicts its excess this closely"
+    )
+    uwb_wall_min_support: int = param(
+        40, "reflections no wall explains that must agree on a new wall before it starts"
+    )
     range_only_walk: float = param(
         0.5,
-        "metres per sqrt(second); without odometry (wais run on ranges alone), the random walk "
-        "that stands in for it between keyframes",
+        "metres per sqrt(second); without odometry (range_only, or wais run on ranges alone), "
+        "the random walk that stands in for it between keyframes",
+    )
+    range_only: bool = param(
+        False,
+        "no odometry: odom_topic is not read and each UWB range gets a stand-in odometry message "
+        "at its stamp (range_only_walk), as wais run does for a recording of ranges alone; "
+        "needs use_uwb",
+    )
+    path_max_poses: int = param(
+        2000,
+        "newest keyframes wais/path carries (0 = every keyframe since the start; wais run "
+        "writes them all, for wais eval)",
     )
 
 
@@ -238,6 +262,8 @@ def validate(config: GraphConfig) -> None:
         "uwb_anchor_min_spread",
         "uwb_reinit_residual",
         "range_only_walk",
+        "uwb_wall_sigma",
+        "uwb_wall_gate",
     ]
     for name in positive:
         value = getattr(config, name)
@@ -255,6 +281,8 @@ def validate(config: GraphConfig) -> None:
         )
     if config.uwb_bias_period < 0 or 0 < config.fixed_lag < 4 * config.uwb_bias_period:
         raise ConfigError("parameter 'uwb_bias_period' must be >= 0 and at most fixed_lag / 4")
+    if config.use_uwb_walls and not config.use_uwb:
+        raise ConfigError("parameter 'use_uwb_walls' needs 'use_uwb' (the ranges' anchors)")
     if config.uwb_range_scale and config.uwb_bias == "none":
         raise ConfigError("parameter 'uwb_range_scale' needs 'uwb_bias' common or per_anchor")
     for name in (
@@ -263,6 +291,7 @@ def validate(config: GraphConfig) -> None:
         "ap_reinit_window",
         "uwb_anchor_min_ranges",
         "uwb_reinit_window",
+        "uwb_wall_min_support",
     ):
         if getattr(config, name) < 2:
             raise ConfigError(f"parameter '{name}' must be >= 2")
@@ -280,6 +309,10 @@ def validate(config: GraphConfig) -> None:
         raise ConfigError("parameter 'odom_scale_window' must be >= 0 (0 = no scale state)")
     if config.fixed_lag < 0:
         raise ConfigError("parameter 'fixed_lag' must be >= 0 (0 = the whole graph)")
+    if config.path_max_poses < 0:
+        raise ConfigError("parameter 'path_max_poses' must be >= 0 (0 = every keyframe)")
+    if config.range_only and not config.use_uwb:
+        raise ConfigError("parameter 'range_only' needs 'use_uwb' (the ranges place the robot)")
     if 0 < config.fixed_lag < 2 * (config.bearing_delay + config.keyframe_interval):
         raise ConfigError(
             "parameter 'fixed_lag' must be at least 2 * (bearing_delay + keyframe_interval)"

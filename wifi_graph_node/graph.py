@@ -10,6 +10,7 @@ Determinism: the answer depends only on the message stamps (see ``bearing_queue`
 
 import logging
 import time
+from array import array
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,7 @@ from wais_ros.core.measurements import (
     TransformSample,
 )
 from wais_ros.core.uwb import UwbRangeMeasurement
+from wais_ros.core.walls import MappedWall
 from wifi_graph_node.ap_bearings import ApSideBearings
 from wifi_graph_node.ap_map import save_ap_map
 from wifi_graph_node.bearings import Bearings
@@ -44,6 +46,7 @@ from wifi_graph_node.smoother import (
     WholeGraphSmoother,
     isam2_params,
 )
+from wifi_graph_node.walls import Walls
 
 logger = logging.getLogger(__name__)
 
@@ -64,10 +67,12 @@ class WifiGraph:
             raise ConfigError(f"parameter 'radio_pose': {exc}") from None
         self.config = config
         self.counters = Counters("wifi_graph_node")
-        self.update_times_s: list[float] = []
+        #: seconds each keyframe's step took (8 bytes a keyframe: a shift makes tens of thousands)
+        self.update_times_s = array("d")
         ranges: list[MeasurementType] = [Ranges] if config.use_uwb else []
         ap_side: list[MeasurementType] = [ApSideBearings] if config.ap_side_arrays else []
-        types: list[MeasurementType] = [Bearings, *ranges, *ap_side, *extra_measurements]
+        walls: list[MeasurementType] = [Walls] if config.use_uwb_walls else []
+        types: list[MeasurementType] = [Bearings, *ranges, *ap_side, *walls, *extra_measurements]
         kinds = [kind for t in types for kind in t.landmark_kinds(config)]
         params = isam2_params(
             config.optimizer,
@@ -106,6 +111,8 @@ class WifiGraph:
         self._measurements += [self._ranges] if self._ranges is not None else []
         self._ap_side = ApSideBearings(self._parts) if config.ap_side_arrays else None
         self._measurements += [self._ap_side] if self._ap_side is not None else []
+        self._walls = Walls(self._parts) if config.use_uwb_walls else None
+        self._measurements += [self._walls] if self._walls is not None else []
         self._measurements += [t(self._parts) for t in extra_measurements]
         self._parts.measurements = self._measurements
         self._delay_ns = round(config.bearing_delay * 1e9)
@@ -143,6 +150,8 @@ class WifiGraph:
             self.counters.drop("range_with_use_uwb_off")
             return
         self._ranges.add(r)
+        if self._walls is not None:  # its reflections (use_uwb_walls)
+            self._walls.add(r)
 
     # ------------------------------------------------------------------------------ outputs
 
@@ -157,23 +166,30 @@ class WifiGraph:
         )
 
     def path(self) -> list[OdometrySample]:
-        """The current smoothed keyframes in ``map``."""
+        """The current smoothed keyframes in ``map``, the newest ``path_max_poses`` (0: all):
+        the solver's estimate, or (a fixed lag's older ones) as they left the window."""
         estimate = self._estimates.all()
-        left_window = self._estimates.left_window
+        left_positions, left_quaternions = self._estimates.left_path()
+        stamps = self._keyframes.stamps
+        newest = self.config.path_max_poses
+        first = max(0, len(stamps) - newest) if newest else 0
         poses = []
-        for kf in self._keyframes.frames:
-            key = pose_key(kf.index)
+        for index in range(first, len(stamps)):
+            key = pose_key(index)
             if estimate.exists(key):
                 pose = estimate.atPose3(key)
-            elif kf.index in left_window:
-                pose = left_window[kf.index]
+                position = np.asarray(pose.translation(), dtype=np.float64)
+                orientation = quaternion_xyzw(pose)
+            elif index < len(left_quaternions):
+                position = left_positions[index].copy()
+                orientation = left_quaternions[index].copy()
             else:
                 continue
             poses.append(
                 OdometrySample(
-                    stamp_ns=kf.stamp_ns,
-                    position=np.asarray(pose.translation(), dtype=np.float64),
-                    orientation=quaternion_xyzw(pose),
+                    stamp_ns=int(stamps[index]),
+                    position=position,
+                    orientation=orientation,
                     frame_id=self.config.map_frame,
                     child_frame_id=self.config.base_frame,
                 )
@@ -187,6 +203,10 @@ class WifiGraph:
     def uwb_anchors(self) -> dict[str, np.ndarray]:
         """Anchor ID -> position estimate of every UWB anchor in the graph (empty without)."""
         return self._ranges.anchors() if self._ranges is not None else {}
+
+    def uwb_walls(self) -> list[MappedWall]:
+        """The walls mapped from the UWB reflections (empty without use_uwb_walls)."""
+        return self._walls.walls() if self._walls is not None else []
 
     def ap_side_arrays(self) -> dict[str, np.ndarray]:
         """Frame -> position of every AP-side array in the graph (empty without)."""
@@ -233,9 +253,9 @@ class WifiGraph:
         Levenberg-Marquardt would stop in a worse minimum).
         """
         estimate = gtsam.Values(self._estimates.all())
-        for index, pose in self._estimates.left_window.items():
+        for index in range(self._estimates.n_left):
             if not estimate.exists(pose_key(index)):
-                estimate.insert(pose_key(index), pose)
+                estimate.insert(pose_key(index), self._estimates.left_pose(index))
         return estimate
 
     def scalar_chars(self) -> list[str]:
@@ -244,7 +264,7 @@ class WifiGraph:
 
     def keyframe_stamps(self) -> dict[int, int]:
         """Graph key -> stamp of every keyframe."""
-        return {pose_key(kf.index): kf.stamp_ns for kf in self._keyframes.frames}
+        return {pose_key(i): int(stamp) for i, stamp in enumerate(self._keyframes.stamps)}
 
     def ap_keys(self) -> dict[bytes, int]:
         """txmac -> graph key of every AP in the graph."""
@@ -289,7 +309,7 @@ class WifiGraph:
         for f in new_factors:
             graph.add(f)
         live = self._landmarks.live_keys()
-        for kf in self._smoother.leaving(self._keyframes.frames, stamp_ns):
+        for kf in self._smoother.leaving(self._keyframes, stamp_ns):
             self._estimates.remember_leaving(kf.index)
             self._factor_log.forget_keyframe(kf.index)
         self._estimates.invalidate()
@@ -306,7 +326,7 @@ class WifiGraph:
 
     def _after_update(self, step: KeyframeStep) -> None:
         if not self._factor_log.keep_all:
-            first = self._smoother.first_in_window(self._keyframes.frames)
+            first = self._smoother.first_in_window(self._keyframes)
             for m in self._measurements:
                 m.forget_before(first)
         if self._smoother.after_step(step.keyframe.index):
@@ -316,4 +336,4 @@ class WifiGraph:
         for m in self._measurements:
             m.after_update(step)
         if self._odometry.scale is not None:
-            self._odometry.scale.update(self._keyframes.frames, self._estimates.pose)
+            self._odometry.scale.update(self._keyframes, self._estimates.pose)

@@ -5,16 +5,18 @@ delta from that keyframe to the stamp, interpolated between the two odometry sam
 """
 
 import bisect
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import overload
 
 import gtsam
 import numpy as np
 
-from wifi_graph_node.poses import interpolate
+from wifi_graph_node.poses import POSE_WIDTH, Rows, interpolate, pose_of_row, pose_row
 
 #: gtsam symbol character of the keyframe poses
 POSE_CHAR = "x"
-#: the covariance of a keyframe that is no longer the latest (never read again)
+#: the covariance of a keyframe that is no longer the latest (its one use is the next step)
 _FORGOTTEN = np.zeros((0, 0))
 
 
@@ -23,15 +25,15 @@ def pose_key(index: int) -> int:
     return int(gtsam.symbol(POSE_CHAR, index))
 
 
-@dataclass(slots=True)  # no __dict__: a shift makes thousands
+@dataclass(slots=True)
 class Keyframe:
     """One graph pose: its index, stamp and the odometry pose (in ``odom``) at that stamp."""
 
     index: int
     stamp_ns: int
     odom: gtsam.Pose3
-    #: the message covariance (ROS order) at this keyframe; only the latest keyframe keeps it
-    #: (the next step's noise is its one use), so that a shift's keyframes stay small
+    #: the message covariance (ROS order) at this keyframe; only the latest keyframe has it
+    #: (:class:`Keyframes` keeps the others as rows)
     covariance: np.ndarray
 
 
@@ -92,27 +94,59 @@ class OdometryHistory:
             del self._poses[:i]
 
 
-class Keyframes:
-    """The keyframes so far, searchable by stamp."""
+class Keyframes(Sequence[Keyframe]):
+    """Every keyframe so far, searchable by stamp; a keyframe's index is its position.
+
+    Compact, for a shift: the stamps and odometry poses in two numpy blocks (:class:`Rows`),
+    not an object each; the latest keyframe is kept whole (with its covariance), an older one
+    is rebuilt from its rows when asked for (bit-identical, without its covariance).
+    """
 
     def __init__(self) -> None:
-        self.frames: list[Keyframe] = []
-        self._stamps: list[int] = []
+        self._stamps = Rows(1, np.int64)
+        self._odom = Rows(POSE_WIDTH)
+        self._last: Keyframe | None = None
 
     def append(self, frame: Keyframe) -> None:
-        if self.frames:
-            self.frames[-1].covariance = _FORGOTTEN
-        self.frames.append(frame)
+        if frame.index != len(self):
+            raise ValueError(f"keyframe {frame.index} appended as number {len(self)}")
         self._stamps.append(frame.stamp_ns)
+        self._odom.append(pose_row(frame.odom))
+        self._last = frame
 
     def __len__(self) -> int:
-        return len(self.frames)
+        return len(self._stamps)
+
+    @overload
+    def __getitem__(self, i: int) -> Keyframe: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> list[Keyframe]: ...
+
+    def __getitem__(self, i: int | slice) -> Keyframe | list[Keyframe]:
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        n = len(self)
+        index = i + n if i < 0 else i
+        if not 0 <= index < n:
+            raise IndexError(f"keyframe {i} of {n}")
+        if index == n - 1:
+            assert self._last is not None
+            return self._last
+        return Keyframe(
+            index, int(self._stamps.view[index, 0]), pose_of_row(self._odom.view[index]), _FORGOTTEN
+        )
+
+    @property
+    def stamps(self) -> np.ndarray:
+        """The keyframes' stamps (ns), in index order (a view: valid until the next append)."""
+        return self._stamps.view[:, 0]
 
     @property
     def last(self) -> Keyframe | None:
-        return self.frames[-1] if self.frames else None
+        return self._last
 
     def before(self, stamp_ns: int) -> Keyframe | None:
         """The latest keyframe at or before a stamp (None before the first)."""
-        i = bisect.bisect_right(self._stamps, stamp_ns) - 1
-        return self.frames[i] if i >= 0 else None
+        i = int(np.searchsorted(self.stamps, stamp_ns, side="right")) - 1
+        return self[i] if i >= 0 else None

@@ -4,7 +4,9 @@ The graph itself knows odometry keyframes only. Everything else it fuses is a me
 a module with a class that satisfies :class:`MeasurementType` (its landmark kinds, built before
 the solver, which needs their relinearisation thresholds) and builds a :class:`Measurement`
 from the :class:`GraphParts` it may use. Bearings to Wi-Fi APs (``wifi_graph_node.bearings``)
-are the first, UWB ranges (``wifi_graph_node.ranges``, with ``use_uwb``) the second;
+are the first, UWB ranges (``wifi_graph_node.ranges``, with ``use_uwb``) the second, their
+reflections off walls (``wifi_graph_node.walls``, with ``use_uwb_walls``; it uses the ranges'
+anchor landmarks through ``parts.landmarks``, not their code) another;
 ``WifiGraph(config, extra_measurements=[...])`` adds more.
 
 How a type plugs in without editing the others (as ``ranges`` did):

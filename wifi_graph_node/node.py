@@ -4,7 +4,8 @@
 Thin: messages in, :class:`~wifi_graph_node.graph.WifiGraph` calls, messages out. Outputs:
 ``wais/odometry`` (one per ``odom`` message), ``/tf`` (``map`` -> ``odom``), ``wais/path``
 and ``wais/access_points`` (after each keyframe), ``wais/access_points/markers`` (APs with
-their 2-sigma uncertainty ellipsoids, for RViz and Foxglove); service ``~/save_map``. Names
+their 2-sigma uncertainty ellipsoids, for RViz and Foxglove), with ``use_uwb_walls``
+``uwb/walls`` (the walls the graph maps); service ``~/save_map``. Names
 are relative (``wais_ros.core.topics``): ``-r __ns:=/robot1`` runs a second robot beside the
 first. The path and the maps are latched, so a viewer opened late gets them at once.
 """
@@ -16,7 +17,7 @@ from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
-from rf_msgs.msg import AccessPointMap, Bearing, BearingQuality, UwbRange
+from rf_msgs.msg import AccessPointMap, Bearing, BearingQuality, UwbRange, WallMap
 from std_msgs.msg import ColorRGBA
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
@@ -24,22 +25,22 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from wais_ros.core import messages, topics
 from wais_ros.core.errors import WaisError
-from wais_ros.core.measurements import AccessPointEstimate, mac_to_str
+from wais_ros.core.measurements import AccessPointEstimate, OdometrySample, mac_to_str
 from wais_ros.core.ros.diagnostics import CounterReporter
 from wais_ros.core.ros.kit import RclpyKit
 from wais_ros.core.ros.logging import LoggingBridge
 from wais_ros.core.ros.parameters import declare_config
 from wais_ros.core.ros.qos import LATCHED, PUBLISHER_EVENTS, STREAM
 from wais_ros.core.ros.run import run_node
-from wais_ros.core.time import stamp_to_ns
+from wais_ros.core.time import jump_back_ns, stamp_to_ns
 from wais_ros.core.uwb import range_from_msg
+from wais_ros.core.walls import wall_map_msg
 from wifi_graph_node.ap_map import save_ap_map_somewhere, uncertainty_ellipsoid
 from wifi_graph_node.config import GraphConfig
 from wifi_graph_node.graph import WifiGraph
 from wifi_graph_node.pairing import BearingPairer
+from wifi_graph_node.range_only import RandomWalkOdometry
 
-#: odometry this much (ns) older than the last is a jump back in time: the graph starts again
-TIME_JUMP_NS = 5 * 10**9
 #: seconds between two looks for another wifi_graph_node publishing on /tf
 OTHER_GRAPH_CHECK_S = 5.0
 
@@ -121,7 +122,13 @@ class WifiGraphNode(Node):
         self.tf_pub = self.create_publisher(
             TFMessage, topics.TF, STREAM, event_callbacks=PUBLISHER_EVENTS
         )
-        odom = self.create_subscription(Odometry, self.config.odom_topic, self.on_odometry, STREAM)
+        self.walls_pub = (  # use_uwb_walls: the graph's walls, beside uwb_node's
+            self.create_publisher(
+                WallMap, topics.UWB_WALLS, LATCHED, event_callbacks=PUBLISHER_EVENTS
+            )
+            if self.config.use_uwb_walls
+            else None
+        )
         bearing = self.create_subscription(
             Bearing, self.config.bearing_topic, self.on_bearing, STREAM
         )
@@ -129,15 +136,26 @@ class WifiGraphNode(Node):
             BearingQuality, self.config.bearing_quality_topic, self.on_quality, STREAM
         )
         if self.config.use_uwb:
-            self.create_subscription(UwbRange, self.config.uwb_range_topic, self.on_range, STREAM)
+            ranges = self.create_subscription(
+                UwbRange, self.config.uwb_range_topic, self.on_range, STREAM
+            )
+        if self.config.range_only:  # validate() checked use_uwb
+            moves = f"{ranges.topic_name} (range_only: no odometry, a random walk)"
+        else:
+            odom = self.create_subscription(
+                Odometry, self.config.odom_topic, self.on_odometry, STREAM
+            )
+            moves = odom.topic_name
         self.create_service(Trigger, "~/save_map", self.on_save_map)
         self.get_logger().info(
-            f"wifi_graph_node: {odom.topic_name} + {bearing.topic_name} -> "
+            f"wifi_graph_node: {moves} + {bearing.topic_name} -> "
             f"{self.odometry_pub.topic_name} in '{self.config.map_frame}'"
         )
 
     def _start_graph(self) -> None:
         self.graph = WifiGraph(self.config)
+        #: range_only: the stand-in odometry at each range's stamp (as wais run does)
+        self.walk = RandomWalkOdometry(self.config) if self.config.range_only else None
         self.pairer = BearingPairer(
             self.config.bearing_sigma,
             round(self.config.bearing_delay * 0.5e9),
@@ -209,12 +227,22 @@ class WifiGraphNode(Node):
         except ValueError:
             self.graph.counters.drop("malformed_range")
             return
+        if self.walk is not None and (back_ns := jump_back_ns(r.stamp_ns, self._last_odom_ns)):
+            self._restart(back_ns)  # before the range, which belongs to the new graph
+            self._last_odom_ns = None
         self.graph.add_range(r)
+        if self.walk is not None:
+            o = self.walk.at(r.stamp_ns)
+            if o is not None:
+                self.on_odometry_sample(o, msg.header.stamp)
 
     def on_odometry(self, msg: Odometry) -> None:
-        o = messages.odometry_from_msg(msg)
-        if self._last_odom_ns is not None and o.stamp_ns < self._last_odom_ns - TIME_JUMP_NS:
-            self._restart(self._last_odom_ns - o.stamp_ns)
+        self.on_odometry_sample(messages.odometry_from_msg(msg), msg.header.stamp)
+
+    def on_odometry_sample(self, o: OdometrySample, stamp: Time) -> None:
+        """One odometry message (or, range_only, the walk's stand-in at a range)."""
+        if back_ns := jump_back_ns(o.stamp_ns, self._last_odom_ns):
+            self._restart(back_ns)
         self._last_odom_ns = o.stamp_ns
         for b in self.pairer.flush(o.stamp_ns):
             self.graph.add_bearing(b)
@@ -225,7 +253,7 @@ class WifiGraphNode(Node):
         self.tf_pub.publish(messages.tf_msg(self.kit, [self.graph.map_to_odom(o.stamp_ns)]))
         if len(self.graph.update_times_s) != self._keyframes_published:
             self._keyframes_published = len(self.graph.update_times_s)
-            self.publish_map(o.stamp_ns, msg.header.stamp)
+            self.publish_map(o.stamp_ns, stamp)
 
     def publish_map(self, stamp_ns: int, stamp: Time) -> None:
         frame = self.config.map_frame
@@ -233,6 +261,9 @@ class WifiGraphNode(Node):
         aps = self.graph.access_points()
         self.aps_pub.publish(messages.ap_map_msg(self.kit, stamp_ns, frame, aps))
         self.markers_pub.publish(ap_markers(frame, stamp, aps))
+        walls = self.graph.uwb_walls()
+        if self.walls_pub is not None and walls:
+            self.walls_pub.publish(wall_map_msg(self.kit, stamp_ns, frame, walls))
 
     def on_save_map(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         if not self.config.ap_map_file:

@@ -9,16 +9,25 @@ odometry with their estimate (chords of about 10 m, which a drifting heading doe
 shorten), and divides the next odometry steps by the scale it finds (a slowly varying scale,
 one value per stretch of keyframes). The fixed point is the scale the distance measurements
 see: if the graph takes out a share ``w`` of the stretch left, each window removes ``w`` of it,
-whatever ``w``; so it is as right as they are. On simulated ``office`` PCAB's elevations read
-1.6 deg high (median, seeds 0 and 1), which alone would put the APs 8% closer than they are:
-with a 300 s window the real-time ATE median goes 0.39 -> 0.36, 0.59 -> 0.54, 0.28 -> 0.30 and
-0.39 -> 0.42 m on seeds 0, 1, 2 and 11, so it is off by default (``odom_scale_window: 0``).
+whatever ``w``; so it is as right as they are, and it moves as fast as ``w`` is large.
+
+Off by default (``odom_scale_window: 0``): on simulated ``office`` elevations do not see the
+scale. From a level radio an elevation observes ``h / (s d)`` only, AP height against map scale,
+so the scale rests on the ``ap_height`` prior (0.3 m on 2.25 m, 5 APs: about 6%) against
+confident VIO steps. Even with elevations chosen by the elevation the estimate predicts
+(unbiased; tried, not kept: the ATE over seeds 0-11 got worse), the state settled at 1.008 on
+seed 1 (VIO 5% long) and 1.015 on seed 3 (2.5% short). The elevations the graph keeps
+by their measured value (``elevation_min``) read 1.9 deg high (median; +0.08 deg over all):
+PCAB clips ``cos(elevation)`` at the horizon (14-61% of readings at 5-20 deg are 0), so among
+low readings only those noise pushed up survive, and the APs look 11% close. That shrinks the
+map: with a 300 s window the ATE median goes 0.39 -> 0.36, 0.59 -> 0.54, 0.28 -> 0.30 and
+0.39 -> 0.42 m on seeds 0, 1, 2 and 11 (it suits a long VIO, hurts a short one).
 
 Not a variable of the factor graph: the odometry stays ``BetweenFactorPose3`` (a scale key
 needs a factor of its own on every step, a Python ``CustomFactor`` 18x slower).
 """
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import gtsam
@@ -60,7 +69,7 @@ class OdometryScale:
         """An odometry step with the scale taken out."""
         return gtsam.Pose3(step.rotation(), np.asarray(step.translation()) / self.value)
 
-    def update(self, frames: list[Keyframe], pose_of: Callable[[int], Any]) -> None:
+    def update(self, frames: Sequence[Keyframe], pose_of: Callable[[int], Any]) -> None:
         """Re-fit the scale from the keyframes of the window (every ``_EVERY`` keyframes) and
         their estimates (``pose_of(index)``: gtsam.Pose3; a fixed lag's as they left it)."""
         if not frames or frames[-1].index % _EVERY != 0:

@@ -1,4 +1,5 @@
-"""Poses as ``gtsam.Pose3``: conversion from the measurement dataclasses and interpolation."""
+"""Poses as ``gtsam.Pose3``: conversion from the measurement dataclasses and interpolation, and
+:class:`Rows`, the compact store of a shift's worth of them."""
 
 import gtsam
 import numpy as np
@@ -70,3 +71,47 @@ def is_positive_definite(cov: np.ndarray) -> bool:
     except np.linalg.LinAlgError:
         return False
     return True
+
+
+#: numbers per pose in :class:`Rows` of poses: the 3x4 ``[R | t]`` row by row (a ``Pose3``
+#: rebuilt from them is bit-identical to the one stored)
+POSE_WIDTH = 12
+
+
+def pose_row(pose: gtsam.Pose3) -> np.ndarray:
+    """A pose as its :data:`POSE_WIDTH` numbers."""
+    return np.asarray(pose.matrix(), dtype=np.float64)[:3].ravel()
+
+
+def pose_of_row(row: np.ndarray) -> gtsam.Pose3:
+    """The pose :func:`pose_row` gave these numbers for (exactly)."""
+    m = row.reshape(3, 4)
+    return gtsam.Pose3(gtsam.Rot3(m[:, :3]), m[:, 3])
+
+
+class Rows:
+    """A 2-D array that grows at one end by doubling, for what a shift adds per keyframe.
+
+    One numpy block instead of a Python object (and a C++ one) per keyframe: 8 bytes a number,
+    amortised O(1) appends, and views without copies.
+    """
+
+    def __init__(self, width: int, dtype: type = np.float64) -> None:
+        self._data: np.ndarray = np.empty((16, width), dtype=dtype)
+        self._n = 0
+
+    def append(self, row: np.ndarray | float) -> None:
+        if self._n == len(self._data):
+            grown = np.empty((2 * len(self._data), self._data.shape[1]), dtype=self._data.dtype)
+            grown[: self._n] = self._data
+            self._data = grown
+        self._data[self._n] = row
+        self._n += 1
+
+    def __len__(self) -> int:
+        return self._n
+
+    @property
+    def view(self) -> np.ndarray:
+        """The rows so far (a view: valid until the next append)."""
+        return self._data[: self._n]

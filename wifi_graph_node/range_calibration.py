@@ -8,6 +8,10 @@ the office), tied by a random walk (``uwb_bias_walk``, ``uwb_scale_walk`` per sq
 Living with the keyframes (a fixed lag marginalises each after its lag), nothing has to be kept
 alive; a chain whose last variable the solver no longer holds starts again from its last
 estimate with its prior's std.
+
+A bias variable is held in light-seconds (``range_factors``: a surveyed anchor's factor is
+gtsam's pseudorange factor, whose clock bias is a time); the parameters and :meth:`biases`
+stay in metres.
 """
 
 from dataclasses import dataclass
@@ -18,6 +22,7 @@ import numpy as np
 
 from wifi_graph_node.landmarks import LandmarkKind
 from wifi_graph_node.measurement import GraphParts, KeyframeStep
+from wifi_graph_node.range_factors import SPEED_OF_LIGHT
 
 BIAS_CHAR = "b"
 SCALE_CHAR = "s"
@@ -42,7 +47,7 @@ class RangeCalibration:
     def kinds() -> list[LandmarkKind]:
         """The scalar variable kinds (their iSAM2 relinearisation thresholds)."""
         return [
-            LandmarkKind("UWB range bias", BIAS_CHAR, 0.2, np.eye(1), dimension=1),
+            LandmarkKind("UWB range bias", BIAS_CHAR, 0.2 / SPEED_OF_LIGHT, np.eye(1), dimension=1),
             LandmarkKind("UWB range scale", SCALE_CHAR, 0.01, np.eye(1), dimension=1),
         ]
 
@@ -65,17 +70,18 @@ class RangeCalibration:
     def keys(
         self, bias_chain: str | None, step: KeyframeStep, new: list[Any]
     ) -> tuple[int | None, int | None]:
-        """The bias and scale variables of a range entering at this step (None: not
-        estimated); new variables go into ``step.values``, their factors into ``new``."""
+        """The bias (light-seconds) and scale variables of a range entering at this step
+        (None: not estimated); new variables go into ``step.values``, their factors into
+        ``new``."""
         cfg = self.config
         bias_key = scale_key = None
         if bias_chain is not None:
             bias_key = self._key(
                 bias_chain,
                 BIAS_CHAR,
-                cfg.uwb_bias_initial,
-                cfg.uwb_bias_sigma,
-                cfg.uwb_bias_walk,
+                cfg.uwb_bias_initial / SPEED_OF_LIGHT,
+                cfg.uwb_bias_sigma / SPEED_OF_LIGHT,
+                cfg.uwb_bias_walk / SPEED_OF_LIGHT,
                 step,
                 new,
             )
@@ -90,12 +96,17 @@ class RangeCalibration:
         bias = 0.0
         if bias_chain is not None:
             chain = self._chains.get(BIAS_CHAR, {}).get(bias_chain)
-            bias = chain.value if chain is not None else self.config.uwb_bias_initial
+            bias = (
+                SPEED_OF_LIGHT * chain.value if chain is not None else self.config.uwb_bias_initial
+            )
         return (range_m - bias) / (1.0 + self.scale())
 
     def biases(self) -> dict[str, float]:
         """Bias chain name ("" = common) -> its latest estimate (metres)."""
-        return {name: chain.value for name, chain in self._chains.get(BIAS_CHAR, {}).items()}
+        return {
+            name: SPEED_OF_LIGHT * chain.value
+            for name, chain in self._chains.get(BIAS_CHAR, {}).items()
+        }
 
     def scale(self) -> float:
         """The latest estimate of the range scale error (0 when not estimated)."""

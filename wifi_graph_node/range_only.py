@@ -1,16 +1,19 @@
 """Range-only: without odometry, a random walk stands in for it (keyframes at range stamps).
 
 A recording (or a robot) with UWB ranges and no odometry still needs keyframes and something
-between them. Each range's stamp gets a stand-in odometry message: the pose at the ``odom``
-origin, and a covariance that grows as a random walk (``range_only_walk`` metres per sqrt
-second horizontally; the heading free, the height and tilt held). The graph's odometry factor
-between two keyframes is then that walk (its covariance growth, ``use_odom_covariance``), so the
-ranges alone place each keyframe and the walk only smooths between them.
+between them. Each range the graph takes gets a stand-in odometry message at its stamp: the
+pose at the ``odom`` origin, and a covariance that grows as a random walk (``range_only_walk``
+metres per sqrt second horizontally; the heading free, the height and tilt held). The graph's
+odometry factor between two keyframes is then that walk (its covariance growth,
+``use_odom_covariance``), so the ranges alone place each keyframe and the walk only smooths
+between them. One rule for both paths: ``wais run`` on a recording without odometry (or with
+``range_only``), and the node with ``range_only`` (it then reads no odometry).
 """
 
 import numpy as np
 
 from wais_ros.core.measurements import OdometrySample
+from wifi_graph_node.config import GraphConfig
 
 #: std growth per sqrt(second) of the height and of roll and pitch (held), and of the heading
 _HELD = 1e-3
@@ -20,14 +23,14 @@ _HEADING = 1.0
 class RandomWalkOdometry:
     """Stand-in odometry messages for a run without odometry."""
 
-    def __init__(self, walk_m_per_sqrt_s: float, odom_frame: str, base_frame: str) -> None:
-        self._walk = walk_m_per_sqrt_s
-        self._frames = (odom_frame, base_frame)
+    def __init__(self, config: GraphConfig) -> None:
+        self._walk = config.range_only_walk
+        self._frames = (config.odom_frame, config.base_frame)
         self._first_ns: int | None = None
         self._last_ns: int | None = None
 
     def at(self, stamp_ns: int) -> OdometrySample | None:
-        """The stand-in message at a stamp (None when not after the last one)."""
+        """The stand-in message at a range's stamp (None when not after the last one)."""
         if self._last_ns is not None and stamp_ns <= self._last_ns:
             return None
         if self._first_ns is None:

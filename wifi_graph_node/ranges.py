@@ -2,21 +2,22 @@
 
 A range enters at the keyframe where odometry has passed its stamp (the bearings' cut), attached
 to the keyframe before its stamp: the tag there is the keyframe composed with the odometry delta
-to the stamp and ``tag_pose``, given to gtsam's C++ ``RangeFactorWithTransform(Bias)3D`` as its
-``body_T_sensor``. Each range factor is Huber-robust
-(NLOS paths read long); a range that misses the estimate by more than ``uwb_gate`` once its
-anchor is settled is a counted drop.
+to the stamp and ``tag_pose`` (``range_factors``: gtsam's C++ factors where it has them). Each
+range factor is Huber-robust (NLOS paths read long); a range that misses the estimate by more
+than ``uwb_gate`` once its anchor is settled is a counted drop.
 
 Anchors are landmarks (their own kind, key ``u``). A surveyed one (``anchors``) starts at its
-first range with a tight prior; an unknown one waits, pending, until its ranges were taken from
-tag positions spread enough to multilaterate it (``multilateration``), then starts with a free
-horizontal prior and a height prior, is held back when its step fails, and is re-multilaterated
-under a new key when its recent ranges keep missing it, as APs are.
+first range with a tight prior, but its range factors hold its surveyed position as a constant
+(a variable tied to every keyframe would sit in every separator of the Bayes tree); its key
+serves factors that need the anchor as a variable (the reflections of ``walls``). An unknown one
+waits, pending, until its ranges were taken from tag positions spread enough to multilaterate
+it (``multilateration``), then starts with a free horizontal prior and a height prior, is held
+back when its step fails, and is re-multilaterated under a new key when its recent ranges keep
+missing it, as APs are.
 
 Ranges read long: a bias (``uwb_bias``: common or per link) and, with ``uwb_range_scale``, a
 scale error (Plaza's 2.8 m is 7% at every distance), estimated as chains of scalar variables
-beside the keyframes (``range_calibration``); with a scale, the factor is a CustomFactor
-(``range_factors``: gtsam has none).
+beside the keyframes (``range_calibration``).
 """
 
 import logging
@@ -38,7 +39,7 @@ from wifi_graph_node.measurement import GraphParts, KeyframeStep
 from wifi_graph_node.multilateration import multilaterate
 from wifi_graph_node.poses import pose3_from_xyzrpy
 from wifi_graph_node.range_calibration import RangeCalibration
-from wifi_graph_node.range_factors import range_factor
+from wifi_graph_node.range_factors import range_factor, scaled_range_group
 
 logger = logging.getLogger(__name__)
 
@@ -151,6 +152,7 @@ class Ranges:
         new: list[Any] = []
         touched: list[Anchor] = []
         started: list[Landmark] = []
+        accepted: list[tuple[Anchor, AttachedRange]] = []
         for r in ready:
             attached = self._attach(r)
             if attached is None:
@@ -172,18 +174,20 @@ class Ranges:
                 continue
             anchor.ranges.append(attached)
             anchor.fused += 1
-            new.append(self._range_factor(anchor, attached))
+            accepted.append((anchor, attached))
+        new += self._range_factors(accepted)
         for anchor in touched:
             if self._try_start(anchor, step, new, started):
-                new.extend(self._range_factor(anchor, a) for a in anchor.ranges)
+                new += self._range_factors([(anchor, a) for a in anchor.ranges])
         return new, started
 
     def factors(self) -> list[Any]:
         out = self.calibration.factors()
-        for a in self._anchors.values():
-            if a.key is not None:
-                out += self._anchor_factors(a)
-        return out
+        started = [a for a in self._anchors.values() if a.key is not None]
+        for a in started:
+            assert a.key is not None and a.prior is not None
+            out.append(factors.ap_prior(a.key, *a.prior))
+        return out + self._range_factors([(a, r) for a in started for r in a.ranges])
 
     def hold_back(self, started: Sequence[Landmark]) -> None:
         """Return the anchors that just started to pending (surveyed ones start again later)."""
@@ -249,7 +253,7 @@ class Ranges:
     def _window_factors(self, anchor: Anchor) -> Callable[[], list[Any]]:
         """The range factors of an anchor on variables the solver still holds (lazily: the
         whole graph rebuilds instead)."""
-        return lambda: [self._range_factor(anchor, r) for r in anchor.ranges if self._holds(r)]
+        return lambda: self._range_factors([(anchor, r) for r in anchor.ranges if self._holds(r)])
 
     def _calibrate(self, r: AttachedRange, step: KeyframeStep, new: list[Any]) -> None:
         """Give a range entering now this step's bias and scale variables (always held)."""
@@ -326,6 +330,10 @@ class Ranges:
         tag = kf.odom.between(odom_at).compose(self._tag)
         return AttachedRange(r.stamp_ns, kf.index, tag, float(r.range_m), sigma)
 
+    def _corrected(self, r: AttachedRange) -> float:
+        """A range with the latest estimates of its bias and the scale taken out."""
+        return self.calibration.corrected(r.range_m, r.bias_chain)
+
     def _tag_at(self, r: AttachedRange, step: KeyframeStep) -> Any:
         """The tag at a range's stamp in ``map`` (the new keyframe at ``step.pose``)."""
         if r.keyframe == step.keyframe.index:
@@ -334,15 +342,13 @@ class Ranges:
             base = self._parts.estimates.pose(r.keyframe)
         return base.compose(r.tag_in_keyframe)
 
-    def _corrected(self, r: AttachedRange) -> float:
-        """A range with the latest estimates of its bias and the scale taken out."""
-        return self.calibration.corrected(r.range_m, r.bias_chain)
-
     def _judge(self, anchor: Anchor, r: AttachedRange, step: KeyframeStep) -> bool:
         """Watch the misfit; gate it once the anchor is settled (False: a counted drop)."""
         assert anchor.key is not None
         tag = self._tag_at(r, step).translation()
-        if anchor.key in step.values.keys():  # noqa: SIM118 (gtsam.Values)
+        if anchor.surveyed is not None:
+            position = anchor.surveyed
+        elif step.values.exists(anchor.key):
             position = step.values.atPoint3(anchor.key)
         else:
             position = self._parts.estimates.point(anchor.key)
@@ -354,6 +360,23 @@ class Ranges:
             return False
         return True
 
+    def _range_factors(self, ranges: Sequence[tuple[Anchor, AttachedRange]]) -> list[Any]:
+        """The factors of these ranges: one each, or with a scale, one per keyframe and
+        calibration variables for the surveyed anchors' (``scaled_range_group``)."""
+        out: list[Any] = []
+        groups: dict[tuple[int, int | None, int | None], list[Any]] = {}
+        for anchor, r in ranges:
+            if anchor.surveyed is not None and self.config.uwb_range_scale:
+                row = (anchor.surveyed, r.range_m, r.sigma, r.tag_in_keyframe)
+                groups.setdefault((r.keyframe, r.bias_key, r.scale_key), []).append(row)
+            else:
+                out.append(self._range_factor(anchor, r))
+        for (keyframe, bias_key, scale_key), rows in groups.items():
+            assert bias_key is not None and scale_key is not None
+            k = self.config.uwb_huber_k
+            out.append(scaled_range_group(pose_key(keyframe), bias_key, scale_key, rows, k))
+        return out
+
     def _range_factor(self, anchor: Anchor, r: AttachedRange) -> Any:
         assert anchor.key is not None
         noise = gtsam.noiseModel.Robust.Create(
@@ -361,16 +384,10 @@ class Ranges:
         )
         return range_factor(
             pose_key(r.keyframe),
-            anchor.key,
+            anchor.key if anchor.surveyed is None else anchor.surveyed,
             r.range_m,
             noise,
             r.tag_in_keyframe,
             r.bias_key,
             r.scale_key,
         )
-
-    def _anchor_factors(self, anchor: Anchor) -> list[Any]:
-        assert anchor.key is not None and anchor.prior is not None
-        return [factors.ap_prior(anchor.key, *anchor.prior)] + [
-            self._range_factor(anchor, r) for r in anchor.ranges
-        ]

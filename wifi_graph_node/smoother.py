@@ -18,6 +18,7 @@ the latest keyframe and the landmarks) and how a re-initialised landmark re-ente
 
 from __future__ import annotations
 
+import ctypes
 import logging
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Protocol
@@ -47,6 +48,12 @@ _RESTART_POSE_SIGMA = 0.05
 _COMPACT_MIN_SLOTS = 15_000
 #: ... or this many times the factors it held after the last compaction
 _COMPACT_RATIO = 4
+#: glibc's malloc_trim (None elsewhere): returns the free pages inside the heap to the system
+_MALLOC_TRIM = getattr(ctypes.CDLL(None), "malloc_trim", None)
+#: keyframes between two such returns: a fixed lag frees what it marginalises (and a compaction
+#: a whole iSAM2) among what lives on, and the heap would keep those pages resident (bench.soak,
+#: 2 h: RSS growth 0.56 -> 0.24 kB/s after the lag; milliseconds each)
+_TRIM_EVERY = 100
 
 
 def isam2_params(
@@ -268,13 +275,15 @@ class FixedLagSmoother(WholeGraphSmoother):
 
     def after_step(self, index: int) -> bool:
         """Compact iSAM2's factor list when it is mostly empty slots (a fixed lag restarts from
-        the latest keyframe, not from a snapshot).
+        the latest keyframe, not from a snapshot); hand freed heap pages back now and then.
 
         iSAM2 keeps a slot for every factor it ever removed, and the fixed lag removes every
         keyframe's factors as it marginalises them: ~18 slots a keyframe, for ever (with its
         index bookkeeping, most of the graph's growth over a shift). A new smoother given the
         factors held, their estimate and their stamps solves the same problem without them.
         """
+        if _MALLOC_TRIM is not None and index % _TRIM_EVERY == 0:
+            _MALLOC_TRIM(0)
         factors_held = self._isam.getFactors()
         if factors_held.size() < self._compact_at:
             return False
@@ -288,6 +297,8 @@ class FixedLagSmoother(WholeGraphSmoother):
         self._isam.update(graph, values, stamps)
         self._compact_at = max(_COMPACT_MIN_SLOTS, _COMPACT_RATIO * graph.size())
         logger.debug("iSAM2 compacted to %d factors", graph.size())
+        if _MALLOC_TRIM is not None:  # the old iSAM2's megabytes
+            _MALLOC_TRIM(0)
         return True
 
     def recover(self, parts: GraphParts, stamp_ns: int) -> None:

@@ -1,5 +1,6 @@
 """UWB ranges in the graph: surveyed and unknown anchors, bias and scale, outliers, the window."""
 
+import gtsam
 import numpy as np
 import pytest
 
@@ -11,6 +12,7 @@ from wifi_graph_node.batch import batch_optimum
 from wifi_graph_node.config import GraphConfig
 from wifi_graph_node.graph import WifiGraph
 from wifi_graph_node.multilateration import multilaterate
+from wifi_graph_node.range_factors import SPEED_OF_LIGHT, range_factor, scaled_range_group
 
 ANCHORS = {
     "A0": np.array([-2.0, -1.0, 1.5]),
@@ -145,7 +147,8 @@ def test_a_rebuild_keeps_the_scalar_variables(world):
     g._smoother.recover(g._parts, last.stamp_ns)
     assert g.counters["rebuilds"] == 1
     key = g._ranges.calibration.latest_key("b")
-    assert g._smoother.scalar(key) == pytest.approx(before, abs=0.02)
+    # held in light-seconds (the unit of the pseudorange factor), reported in metres
+    assert SPEED_OF_LIGHT * g._smoother.scalar(key) == pytest.approx(before, abs=0.02)
 
 
 def test_no_ranges_change_nothing_of_the_wifi_answer():
@@ -197,3 +200,114 @@ def test_multilateration_needs_spread_and_a_fit():
     line = np.c_[np.linspace(-5, 5, 30), np.zeros(30), np.zeros(30)]
     assert multilaterate(line, np.linalg.norm(line - anchor, axis=1), 2.0, 3.0) is None
     assert multilaterate(tags, rng.uniform(1.0, 20.0, 30), 2.0, 3.0) is None
+
+
+def _factor_cases():
+    anchor = np.array([4.0, -3.0, 2.2])
+    keys = {"x": int(gtsam.symbol("x", 1)), "u": int(gtsam.symbol("u", 0))}
+    keys |= {"b": int(gtsam.symbol("b", 0)), "s": int(gtsam.symbol("s", 0))}
+    for surveyed in (True, False):
+        for bias, scale in ((False, False), (True, False), (True, True)):
+            yield surveyed, bias, scale, anchor, keys
+
+
+@pytest.mark.parametrize("case", list(_factor_cases()), ids=lambda c: str(c[:3]))
+def test_every_range_factor_predicts_the_same_range_with_exact_jacobians(case):
+    surveyed, bias, scale, anchor, keys = case
+    body_T_tag = gtsam.Pose3(gtsam.Rot3.Yaw(0.2), np.array([0.3, -0.1, 0.5]))
+    values = gtsam.Values()
+    pose = gtsam.Pose3(gtsam.Rot3.Ypr(0.7, 0.02, -0.03), np.array([1.0, 2.0, 0.1]))
+    values.insert(keys["x"], pose)
+    values.insert(keys["u"], anchor + np.array([0.2, -0.1, 0.05]))
+    values.insert(keys["b"], 0.3 / SPEED_OF_LIGHT)
+    values.insert(keys["s"], 0.02)
+    factor = range_factor(
+        keys["x"],
+        anchor if surveyed else keys["u"],
+        7.0,
+        gtsam.noiseModel.Isotropic.Sigma(1, 1.0),
+        body_T_tag,
+        keys["b"] if bias else None,
+        keys["s"] if scale else None,
+    )
+    position = anchor if surveyed else values.atPoint3(keys["u"])
+    tag = pose.transformFrom(body_T_tag.translation())
+    expected = (1.02 if scale else 1.0) * np.linalg.norm(tag - position)
+    expected += 0.3 if bias else 0.0
+    assert factor.unwhitenedError(values)[0] == pytest.approx(expected - 7.0, abs=1e-9)
+    # each key's Jacobian against central differences in its tangent space
+    A, _ = factor.linearize(values).jacobian()
+    column = 0
+    factor_keys = list(factor.keys())
+    for key in factor_keys:
+        char = chr(gtsam.Symbol(key).chr())
+        dim = {"x": 6, "u": 3}.get(char, 1)
+        eps = 1e-6 if char != "b" else 1e-6 / SPEED_OF_LIGHT
+        for j in range(dim):
+            moved = []
+            for sign in (1.0, -1.0):
+                v = gtsam.Values(values)
+                delta = np.zeros(dim)
+                delta[j] = sign * eps
+                if char == "x":
+                    v.update(key, pose.retract(delta))
+                elif char == "u":
+                    v.update(key, values.atPoint3(key) + delta)
+                else:
+                    v.update(key, values.atDouble(key) + delta[0])
+                moved.append(factor.unwhitenedError(v)[0])
+            numeric = (moved[0] - moved[1]) / (2 * eps)
+            assert A[0, column + j] == pytest.approx(numeric, rel=1e-5, abs=1e-5)
+        column += dim
+    assert column == A.shape[1]
+    assert (keys["u"] in factor_keys) is not surveyed
+
+
+def test_a_surveyed_anchor_is_a_constant_of_its_range_factors(world):
+    """Its variable, tied to every keyframe, would sit in every separator of the Bayes tree."""
+    g = WifiGraph(_config(world, anchors=_surveyed(), fixed_lag=0.0))
+    _feed(g, world, _ranges(world, bias=0.2)[:400], bearings=False)
+    graph, _ = g.graph_and_initial()
+    anchor_keys = {a.key for a in g._ranges._anchors.values()}
+    assert len(anchor_keys) == len(ANCHORS)
+    on_anchors = [graph.at(i) for i in range(graph.size()) if set(graph.at(i).keys()) & anchor_keys]
+    assert len(on_anchors) == len(ANCHORS)  # their priors alone
+    assert all(f.size() == 1 for f in on_anchors)
+    assert g.counters["ranges"] > 300
+
+
+def test_a_keyframes_scaled_ranges_in_one_factor_are_the_sum_of_their_huber_factors():
+    rng = np.random.default_rng(4)
+    x, b, s = (int(gtsam.symbol(c, i)) for c, i in (("x", 1), ("b", 0), ("s", 0)))
+    pose = gtsam.Pose3(gtsam.Rot3.Ypr(0.7, 0.02, -0.03), np.array([1.0, 2.0, 0.1]))
+    values = gtsam.Values()
+    values.insert(x, pose)
+    values.insert(b, 0.3 / SPEED_OF_LIGHT)
+    values.insert(s, 0.02)
+    anchors = rng.uniform(-10.0, 10.0, (12, 3))
+    tags = [gtsam.Pose3(gtsam.Rot3(), t) for t in rng.uniform(-1.0, 1.0, (12, 3))]
+    sigmas = rng.uniform(0.1, 0.3, 12)
+    true = [
+        np.linalg.norm(pose.transformFrom(t.translation()) - a)
+        for t, a in zip(tags, anchors, strict=True)
+    ]
+    measured = 1.02 * np.array(true) + 0.3 + rng.normal(0.0, 0.2, 12)
+    measured[:3] += 3.0  # outside Huber's threshold
+    rows = list(zip(anchors, measured, sigmas, tags, strict=True))
+    group = scaled_range_group(x, b, s, rows, 1.345)
+    huber = gtsam.noiseModel.mEstimator.Huber.Create(1.345)
+    singles = [
+        range_factor(x, a, m, gtsam.noiseModel.Robust.Create(huber, _sigma(sd)), t, b, s)
+        for a, m, sd, t in rows
+    ]
+    assert group.error(values) == pytest.approx(sum(f.error(values) for f in singles), rel=1e-12)
+    # the same gradient as the single factors (what a Gauss-Newton step follows)
+    A, rhs = group.linearize(values).jacobian()
+    gradient = sum(
+        f.linearize(values).jacobian()[0].T @ f.linearize(values).jacobian()[1] for f in singles
+    )
+    assert np.allclose(A.T @ rhs, gradient, rtol=1e-9, atol=1e-9)
+
+
+def _sigma(sigma):
+    return gtsam.noiseModel.Isotropic.Sigma(1, sigma)

@@ -135,6 +135,7 @@ def test_shipped_dataset_config_is_the_evaluated_one(ap):
     for name in ("rx_position", "rx_chains", "search_min_deg", "search_max_deg"):
         assert getattr(processing, name) == getattr(evaluated, name), name
     assert processing.min_confidence == evaluated.min_confidence
+    assert processing.algo == "ula_tof"  # the better of bench.mutrack's two with these offsets
     csi = load_config(CsiConfig, path, "csi_node")
     phasors = load_compensation_dir(str(CONFIGS / "compensation"), 3)[(csi.rx_id, 6)]
     expected = mutrack.authors_phasors(ROOT, ap, mutrack.AUTHORS_SIGN, mutrack.CORES)

@@ -1,5 +1,5 @@
 """Real DW1000 ranges with RTK truth (Hanyang 2024, Apache-2.0): the ingest, and our LS and KF
-against the authors' own LS and ESKF on Trajectory A case 1."""
+(with its per-link range offsets) against the authors' own LS and ESKF on Trajectory A case 1."""
 
 from pathlib import Path
 
@@ -44,6 +44,9 @@ def test_our_ls_and_kf_beat_the_authors(case: str) -> None:
     ranges = UwbLocaliser(LocaliserConfig(track_mode="range"), data.anchors, TAG_HEIGHT_M)
     kf = _rmse([(p.stamp_ns, p.position) for r in data.ranges for p in ranges.range(r)], truth)
     assert ls < authors_ls and kf < authors_eskf, (ls, kf)
+    # per-link range offsets, estimated near the anchors where the geometry separates them, keep
+    # the far track straight (without them: 0.81 m LOS, 0.76 m NLOS; the 0.5 m target is missed)
+    assert kf < 0.7, kf
 
 
 def test_the_ingest_writes_ranges_truth_and_params(tmp_path: Path) -> None:

@@ -152,6 +152,8 @@ def test_a_recording_is_replayed_as_recorded(ros_node, tmp_path):
         ({"source": "serial", "port": "/dev/nonexistent-tty"}, "cannot open /dev/nonexistent"),
         ({"source": "bag", "path": "/nonexistent_bag"}, "recording not found"),
         ({"source": "radio"}, "source: 'radio'"),
+        ({"walls_update_period_s": -1.0}, "walls_update_period_s: must be > 0, got -1.0"),
+        ({"fix_windw_s": 0.5}, "fix_windw_s (did you mean fix_window_s?)"),
     ],
 )
 def test_bad_setup_is_one_line_error_at_startup(params, message):

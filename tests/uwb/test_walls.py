@@ -4,8 +4,9 @@ wall found by voting, spurious reflections left out, refined as data accumulates
 import numpy as np
 
 from uwb_node.backend import wall_map_msg
-from uwb_node.walls import WallConfig, WallMapper, mirror, predicted_excess
+from uwb_node.walls import WallConfig, WallMapper
 from wais_ros.core.bags.kit import RosbagsKit
+from wais_ros.core.walls import mirror, predicted_excess
 
 ANCHORS = np.array([[0.8, 0.8, 1.5], [4.0, 1.0, 1.5], [7.4, 0.8, 1.5], [4.0, 5.0, 1.5]])
 #: (a, b, c) with (a, b) into the room: south y = 0 and north y = 6
@@ -92,4 +93,4 @@ def test_the_buffer_forgets_the_oldest_reflections() -> None:
     _feed(mapper, [NORTH], 500, seed=4, spurious=0)  # the room changed: only north is left
     walls = mapper.update()
     assert len(walls) == 1 and _offset_error(walls[0], NORTH) < 0.03
-    assert np.isclose(mapper.votes.sum(), 500 * len(mapper.theta), rtol=0.05)
+    assert np.isclose(mapper.voting.votes.sum(), 500 * len(mapper.voting.theta), rtol=0.05)

@@ -8,7 +8,6 @@ into the same dataclass. One params file therefore serves both paths.
 
 import dataclasses
 import difflib
-import logging
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar, cast
@@ -18,8 +17,6 @@ import yaml
 from wais_ros.core.errors import ConfigError
 
 T = TypeVar("T")
-
-_log = logging.getLogger(__name__)
 
 #: the node names a params file's sections address (the last part of a namespaced name)
 NODE_NAMES = ("csi_node", "processing_node", "wifi_graph_node", "uwb_node")
@@ -105,40 +102,72 @@ def _with_suggestion(name: str, known: list[str]) -> str:
     return f"{name} (did you mean {close[0]}?)" if close else name
 
 
-_warned_sections: set[tuple[str, str]] = set()
+def _edits(a: str, b: str, substitution: int) -> int:
+    """Optimal-string-alignment distance: insertions, deletions and swaps of neighbours cost 1,
+    a substitution ``substitution``."""
+    row = list(range(len(b) + 1))
+    before: list[int] = []
+    for i, ca in enumerate(a, 1):
+        current = [i]
+        for j, cb in enumerate(b, 1):
+            cost = min(row[j] + 1, current[j - 1] + 1, row[j - 1] + (ca != cb) * substitution)
+            if i > 1 and j > 1 and ca == b[j - 2] and a[i - 2] == cb:
+                cost = min(cost, before[j - 2] + 1)
+            current.append(cost)
+        before, row = row, current
+    return row[-1]
 
 
-def _warn_unknown_sections(path: Path, document: dict[Any, Any]) -> None:
-    """Warn once per file and section about a section that addresses no node of the suite
-    (a misspelled ``wifi_graph_nod:`` would otherwise leave that node at its defaults)."""
+def _near_miss(name: str) -> str | None:
+    """The node of the suite that a section name misspells, if it does.
+
+    Compared without case, ``_`` and ``-``: the node itself, or without its ``node``, or one
+    character inserted, left out or swapped; for the longer names (processing_node,
+    wifi_graph_node) two such edits, substitutions included. A short name one letter off
+    (``usb_node``, ``rsi_node``) is too likely another node of the user's own stack.
+    """
+    plain = name.lower().replace("_", "").replace("-", "")
+    for node in NODE_NAMES:
+        target = node.replace("_", "")
+        if plain in (target, target.removesuffix("node")):
+            return node
+        long = len(target) >= 10
+        if _edits(plain, target, 1 if long else 2) <= (2 if long else 1):
+            return node
+    return None
+
+
+def _check_sections(path: str | Path, document: Mapping[Any, Any]) -> None:
+    """ConfigError for a params file section that misspells a node of the suite (a
+    ``wifi_graph_nod:`` would otherwise leave that node at its defaults without a word).
+
+    Sections for the suite's nodes (namespaced or not), wildcards (``/**``, ``/*/csi_node``) and
+    sections for other nodes (a shared params file of the user's whole stack) are accepted.
+    """
     for key in document:
         name = str(key).rstrip("/").rsplit("/", 1)[-1]
-        if key == "/**" or name in NODE_NAMES or (str(path), str(key)) in _warned_sections:
+        if name in NODE_NAMES or any(c in name for c in "*?"):
             continue
-        _warned_sections.add((str(path), str(key)))
-        hint = _with_suggestion(str(key), list(NODE_NAMES)).removeprefix(str(key))
-        _log.warning(
-            "params file %s: section '%s' is for no node of the suite, ignored%s",
-            path,
-            key,
-            hint,
-        )
+        node = _near_miss(name)
+        if node is not None:
+            meant = str(key).rstrip("/")[: -len(name)] + node
+            raise ConfigError(
+                f"params file {path}: section '{key}' is for no node of the suite "
+                f"(did you mean {meant}?)"
+            )
 
 
-def warn_unknown_sections(path: str | Path) -> None:
-    """The warnings :func:`read_params_file` gives about sections for no node, for a node that
-    rclpy gave the file to (a file that cannot be read is rclpy's to refuse)."""
-    try:
-        document = yaml.safe_load(Path(path).read_text())
-    except (OSError, UnicodeDecodeError, yaml.YAMLError):
-        return
-    if isinstance(document, dict):
-        _warn_unknown_sections(Path(path), document)
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    """PyYAML's error in one line: what is wrong and where (its text spans several lines)."""
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or " ".join(str(exc).split())
+    if mark is None:
+        return problem
+    return f"{problem} (line {mark.line + 1}, column {mark.column + 1})"
 
 
-def read_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
-    """The ``ros__parameters`` of one node in a ROS 2 params file (``/**`` entries included)."""
-    path = Path(path)
+def _params_document(path: Path) -> dict[Any, Any]:
+    """The parsed params file: a mapping of sections, or a ConfigError saying why not."""
     try:
         document = yaml.safe_load(path.read_text()) or {}
     except FileNotFoundError:
@@ -146,10 +175,23 @@ def read_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"cannot read params file {path}: {exc}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"params file {path} is not valid YAML: {exc}") from None
+        raise ConfigError(f"params file {path} is not valid YAML: {_yaml_problem(exc)}") from None
     if not isinstance(document, dict):
         raise ConfigError(f"params file {path} must map node names to ros__parameters")
-    _warn_unknown_sections(path, document)
+    _check_sections(path, document)
+    return document
+
+
+def check_params_file(path: str | Path) -> None:
+    """The checks :func:`read_params_file` makes of the whole file, for a node that rclpy gave
+    it to: the same ConfigError on both paths."""
+    _params_document(Path(path))
+
+
+def read_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
+    """The ``ros__parameters`` of one node in a ROS 2 params file (``/**`` entries included)."""
+    path = Path(path)
+    document = _params_document(path)
     merged: dict[str, Any] = {}
     for key in ("/**", node_name, f"/{node_name}"):
         section = document.get(key)

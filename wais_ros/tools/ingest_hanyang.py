@@ -10,11 +10,11 @@ tag ``T0``, the anchor's surveyed position from its file), ``/ground_truth`` (``
 tag 1.0 m up; its RTK z only varies by the ground's slope).
 """
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from wais_ros.core.bags.io import BagWriter
 from wais_ros.core.bags.kit import RosbagsKit
@@ -23,6 +23,8 @@ from wais_ros.core.geometry import quaternion_from_yaw
 from wais_ros.core.measurements import OdometrySample
 from wais_ros.core.messages import odometry_msg
 from wais_ros.core.uwb import UWB_RANGE, UwbRangeMeasurement, uwb_range_msg
+from wais_ros.tools.ingest_rows import RowChecks, read_text
+from wais_ros.tools.outputs import write_params_output
 
 ODOMETRY = "nav_msgs/msg/Odometry"
 #: the tag above the ground truth's point (the static runs: tag at 100 cm)
@@ -38,36 +40,66 @@ class HanyangData:
     ranges: list[UwbRangeMeasurement]
     truth: list[OdometrySample]
     anchors: dict[str, np.ndarray]
+    #: what the ingest says of the rows left out
+    notes: list[str] = field(default_factory=list)
 
 
-def _csv(path: Path, columns: int) -> np.ndarray:
+def _number(text: str) -> float:
     try:
-        table = np.genfromtxt(path, delimiter=",", skip_header=1, ndmin=2)
-    except (OSError, ValueError) as exc:
-        raise WaisError(f"cannot read {path}: {exc}") from exc
-    if table.shape[1] < columns:
-        raise WaisError(f"{path}: expected {columns} columns, got shape {table.shape}")
-    return table
+        return float(text)
+    except ValueError:
+        return math.nan  # as numpy reads a field that is no number: that row is left out
 
 
-def read_hanyang(folder: str | Path) -> HanyangData:
-    """The ranges (rows not finite are dropped), ground truth and anchors of one case folder."""
-    folder = Path(folder)
+def _csv(path: Path, columns: int, checks: RowChecks) -> np.ndarray:
+    """The first ``columns`` of each row of a CSV with a header line; a row shorter than the
+    header (the end of a file cut off) is left out and counted."""
+    lines = read_text(path).splitlines()
+    width = max(columns, len(lines[0].split(","))) if lines else columns
+    rows = []
+    for line in lines[1:]:
+        fields = line.split(",")
+        if not line.strip():
+            continue
+        if len(fields) < width:
+            checks.drop(f"{path.name}/short_line")
+            continue
+        rows.append([_number(v) for v in fields[:columns]])
+    return np.array(rows, dtype=np.float64).reshape(len(rows), columns)
+
+
+def _finite(table: np.ndarray, path: Path, checks: RowChecks) -> np.ndarray:
+    """The rows without a NaN or infinity (the others counted)."""
+    keep = np.all(np.isfinite(table), axis=1)
+    if not keep.all():
+        checks.drop(f"{path.name}/not_finite", int(np.count_nonzero(~keep)))
+    return table[keep]
+
+
+def read_hanyang(folder: str | Path, checks: RowChecks | None = None) -> HanyangData:
+    """The ranges, ground truth and anchors of one case folder; the rows left out (not
+    finite, cut short, a bad stamp or range) are counted in ``checks``."""
+    folder, checks = Path(folder), checks or RowChecks()
     files = sorted(folder.glob("A*.csv"))
     if not files or not (folder / "trajectory.csv").exists():
         raise WaisError(f"{folder}: no A<id>.csv and trajectory.csv (a hanyang dynamic case)")
     ranges, anchors = [], {}
     for path in files:
-        table = _csv(path, 7)
-        table = table[np.all(np.isfinite(table[:, :7]), axis=1)]
+        table = _finite(_csv(path, 7, checks), path, checks)
         if len(table) == 0:
             continue
-        anchor = f"A{int(table[0, 2])}"
+        number = table[0, 2]
+        if not (number == int(number) and 0 <= number < 2**31):
+            raise WaisError(f"{path}: anchor id {number:g} is not an anchor's number")
+        anchor = f"A{int(number)}"
         anchors[anchor] = table[0, 3:6].copy()
         for row in table:
-            ranges.append(
+            stamp = checks.stamp(row[0], "range")
+            if stamp is None:
+                continue
+            measured = checks.range(
                 UwbRangeMeasurement(
-                    stamp_ns=int(row[0]),
+                    stamp_ns=stamp,
                     anchor_id=anchor,
                     tag_id="T0",
                     range_m=float(row[6]),
@@ -75,18 +107,20 @@ def read_hanyang(folder: str | Path) -> HanyangData:
                     frame_id="uwb_tag",
                 )
             )
+            if measured is not None:
+                ranges.append(measured)
+    if not ranges:
+        raise WaisError(f"{folder}: no range in its A<id>.csv ({checks.counters.summary()})")
     ranges.sort(key=lambda r: r.stamp_ns)
-    gt = _csv(folder / "trajectory.csv", 5)
-    truth = [
-        OdometrySample(
-            round(t),
-            np.array([x, y, z]),
-            quaternion_from_yaw(float(np.radians(h))),
-            frame_id="map",
-        )
-        for t, x, y, z, h in gt[np.all(np.isfinite(gt[:, :5]), axis=1), :5]
-    ]
-    return HanyangData(ranges, truth, anchors)
+    gt = _finite(_csv(folder / "trajectory.csv", 5, checks), folder / "trajectory.csv", checks)
+    truth = []
+    for t, x, y, z, h in gt:
+        stamp = checks.stamp(t, "trajectory")
+        if stamp is not None:
+            orientation = quaternion_from_yaw(float(np.radians(h)))
+            truth.append(OdometrySample(stamp, np.array([x, y, z]), orientation, frame_id="map"))
+    notes = [] if truth else ["trajectory.csv holds no ground truth"]
+    return HanyangData(ranges, truth, anchors, notes + checks.notes())
 
 
 def anchor_parameter(anchors: dict[str, np.ndarray]) -> list[str]:
@@ -97,7 +131,8 @@ def anchor_parameter(anchors: dict[str, np.ndarray]) -> list[str]:
 def ingest_hanyang(
     folder: str | Path, out: str | Path, storage: str = "mcap"
 ) -> tuple[dict[str, int], HanyangData]:
-    """Write the recording and its params file: the messages written per topic, and the data."""
+    """Write the recording and its params file: the messages written per topic, the data and
+    the ingest's notes (rows left out)."""
     data = read_hanyang(folder)
     kit = RosbagsKit()
     events = [(g.stamp_ns, 0, "/ground_truth", g) for g in data.truth]
@@ -120,7 +155,5 @@ def ingest_hanyang(
         f"# Parameters for the Hanyang UWB case {Path(folder).name} (wais ingest --format "
         "hanyang).\n# The anchors' surveyed positions; the tag 1.0 m above the RTK point.\n"
     )
-    (Path(out) / "params.yaml").write_text(
-        head + yaml.safe_dump(params, sort_keys=False, default_flow_style=None)
-    )
+    write_params_output(Path(out), Path(out) / "params.yaml", head, params)
     return counts, data

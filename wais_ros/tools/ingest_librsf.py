@@ -14,10 +14,10 @@ orientation) and ``BAG/params.yaml`` with the anchors as uwb_node's and wifi_gra
 graph).
 """
 
+import math
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from wais_ros.core.bags.io import BagWriter
 from wais_ros.core.bags.kit import RosbagsKit
@@ -26,6 +26,8 @@ from wais_ros.core.geometry import quaternion_from_yaw
 from wais_ros.core.measurements import OdometrySample
 from wais_ros.core.messages import odometry_msg
 from wais_ros.core.uwb import UWB_RANGE, UwbRangeMeasurement, uwb_range_msg
+from wais_ros.tools.ingest_rows import RowChecks, read_text
+from wais_ros.tools.outputs import write_params_output
 
 ODOMETRY = "nav_msgs/msg/Odometry"
 #: the graph's parameters for the Labyrinth's robot (10 cm keyframes; where it starts in the
@@ -43,20 +45,25 @@ GRAPH_PARAMS = {
 }
 
 
-def _lines(path: Path, kind: str) -> list[list[float]]:
+#: fields each kind of line needs (after its name)
+_WIDTH = {"odom2diff": 5, "range2": 6, "point2": 3}
+
+
+def _lines(path: Path, kind: str, checks: RowChecks) -> list[list[float]]:
+    """The numbers of each ``kind`` line; a short one (a file cut off) is left out, counted."""
     rows = []
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise WaisError(f"cannot read {path}: {exc}") from exc
-    for number, line in enumerate(text.splitlines(), 1):
+    for number, line in enumerate(read_text(path).splitlines(), 1):
         fields = line.split()
         if not fields or fields[0] != kind:
             continue
         try:
-            rows.append([float(v) for v in fields[1:]])
+            row = [float(v) for v in fields[1:]]
         except ValueError:
             raise WaisError(f"{path}:{number}: not a {kind} line of numbers") from None
+        if len(row) < _WIDTH[kind]:
+            checks.drop(f"{kind}/short_line")
+            continue
+        rows.append(row)
     return rows
 
 
@@ -65,19 +72,20 @@ def ground_truth_path(source: Path) -> Path:
     return source.with_name(source.name.replace("_Input", "_GT"))
 
 
-def read_librsf(
-    source: Path,
-) -> tuple[list[OdometrySample], list[UwbRangeMeasurement], list[OdometrySample]]:
-    """Odometry (integrated), ranges and ground truth of one dataset, in stamp order."""
-    odom_rows = _lines(source, "odom2diff")
-    range_rows = _lines(source, "range2")
-    if not odom_rows or not range_rows:
-        raise WaisError(f"{source}: no odom2diff and range2 lines (not a libRSF UWB dataset)")
+def _odometry(rows: list[list[float]], checks: RowChecks) -> list[OdometrySample]:
+    """The wheel speeds integrated from the origin of ``odom``, each held until the next line;
+    a line with a bad stamp, speed or wheel distance is left out (counted)."""
     x = y = yaw = 0.0
     odometry = []
     previous = None
-    for row in odom_rows:
+    for row in rows:
         t, v_right, v_left, _, wheel_distance = row[:5]
+        stamp = checks.stamp(t * 1e9, "odom2diff")
+        if stamp is None:
+            continue
+        if not (math.isfinite(v_right) and math.isfinite(v_left) and wheel_distance > 0.0):
+            checks.drop("odom2diff/bad_value")  # NaN, or a wheel distance <= 0 (or NaN)
+            continue
         if previous is not None:
             dt = t - previous[0]
             v = 0.5 * (previous[1] + previous[2])
@@ -86,28 +94,67 @@ def read_librsf(
             y += v * dt * np.sin(yaw + 0.5 * w * dt)
             yaw += w * dt
         previous = (t, v_right, v_left, 0.0, wheel_distance)
-        stamp = round(t * 1e9)
         odometry.append(OdometrySample(stamp, np.array([x, y, 0.0]), quaternion_from_yaw(yaw)))
-    ranges = [
-        UwbRangeMeasurement(
-            stamp_ns=round(t * 1e9),
-            anchor_id=f"A{int(anchor)}",
-            tag_id="T0",
-            range_m=distance,
-            range_sigma_m=float(np.sqrt(variance)),
-            anchor_position=np.array([ax, ay, 0.0]),
-            frame_id="uwb_tag",
+    return odometry
+
+
+def _ranges(rows: list[list[float]], checks: RowChecks) -> list[UwbRangeMeasurement]:
+    """The ranges uwb_node would take (the others counted)."""
+    ranges = []
+    for t, distance, variance, ax, ay, anchor, *_ in rows:
+        stamp = checks.stamp(t * 1e9, "range2")
+        if stamp is None:
+            continue
+        if not (math.isfinite(anchor) and anchor == int(anchor) and 0 <= anchor < 2**31):
+            checks.drop("range2/bad_anchor_id")
+            continue
+        measured = checks.range(
+            UwbRangeMeasurement(
+                stamp_ns=stamp,
+                anchor_id=f"A{int(anchor)}",
+                tag_id="T0",
+                range_m=distance,
+                range_sigma_m=math.sqrt(variance) if variance >= 0.0 else math.nan,
+                anchor_position=np.array([ax, ay, 0.0]),
+                frame_id="uwb_tag",
+            )
         )
-        for t, distance, variance, ax, ay, anchor, *_ in range_rows
-    ]
-    gt_path = ground_truth_path(source)
-    truth = [
-        OdometrySample(
-            round(row[0] * 1e9), np.array([row[1], row[2], 0.0]), np.array([0.0, 0.0, 0.0, 1.0])
+        if measured is not None:
+            ranges.append(measured)
+    return ranges
+
+
+def _truth(path: Path, checks: RowChecks) -> list[OdometrySample]:
+    """The ground truth's positions (identity orientation); bad rows left out (counted)."""
+    truth = []
+    for row in _lines(path, "point2", checks) if path.exists() else []:
+        stamp = checks.stamp(row[0] * 1e9, "point2")
+        if stamp is None:
+            continue
+        if not (math.isfinite(row[1]) and math.isfinite(row[2])):
+            checks.drop("point2/bad_value")
+            continue
+        position = np.array([row[1], row[2], 0.0])
+        truth.append(OdometrySample(stamp, position, np.array([0.0, 0.0, 0.0, 1.0])))
+    return truth
+
+
+def read_librsf(
+    source: Path, checks: RowChecks | None = None
+) -> tuple[list[OdometrySample], list[UwbRangeMeasurement], list[OdometrySample]]:
+    """Odometry (integrated), ranges and ground truth of one dataset, in stamp order; the rows
+    left out are counted in ``checks``."""
+    checks = checks or RowChecks()
+    odom_rows = _lines(source, "odom2diff", checks)
+    range_rows = _lines(source, "range2", checks)
+    if not odom_rows or not range_rows:
+        raise WaisError(f"{source}: no odom2diff and range2 lines (not a libRSF UWB dataset)")
+    odometry, ranges = _odometry(odom_rows, checks), _ranges(range_rows, checks)
+    if not odometry or not ranges:
+        raise WaisError(
+            f"{source}: no sound odom2diff and range2 lines ({checks.counters.summary()})"
         )
-        for row in (_lines(gt_path, "point2") if gt_path.exists() else [])
-    ]
-    return odometry, ranges, truth
+    return odometry, ranges, _truth(ground_truth_path(source), checks)
 
 
 def ingest_librsf(
@@ -115,7 +162,8 @@ def ingest_librsf(
 ) -> tuple[dict[str, int], list[str]]:
     """Write the recording and its params file: the messages written per topic, and notes."""
     source = Path(source)
-    odometry, ranges, truth = read_librsf(source)
+    checks = RowChecks()
+    odometry, ranges, truth = read_librsf(source, checks)
     kit = RosbagsKit()
     events = [(o.stamp_ns, 0, "/odom", o) for o in odometry]
     events += [(g.stamp_ns, 1, "/ground_truth", g) for g in truth]
@@ -135,8 +183,6 @@ def ingest_librsf(
         "wifi_graph_node": {"ros__parameters": {"anchors": list(anchors), **GRAPH_PARAMS}},
     }
     head = f"# Parameters for the libRSF dataset {source.name} (wais ingest --format librsf).\n"
-    (Path(out) / "params.yaml").write_text(
-        head + yaml.safe_dump(params, sort_keys=False, default_flow_style=None)
-    )
+    write_params_output(Path(out), Path(out) / "params.yaml", head, params)
     notes = [] if truth else [f"no ground truth beside it ({ground_truth_path(source).name})"]
-    return counts, notes
+    return counts, notes + checks.notes()

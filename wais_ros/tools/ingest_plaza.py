@@ -16,11 +16,12 @@ ground truth (``wais eval`` shows it as ``range_bias_median_m``): 7% long at eve
 scale error of the ranging more than a bias.
 """
 
+import math
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from wais_ros.core.bags.io import BagWriter
 from wais_ros.core.bags.kit import RosbagsKit
@@ -29,6 +30,8 @@ from wais_ros.core.geometry import quaternion_from_yaw, wrap_angle
 from wais_ros.core.measurements import OdometrySample
 from wais_ros.core.messages import odometry_msg
 from wais_ros.core.uwb import UWB_RANGE, UwbRangeMeasurement, uwb_range_msg
+from wais_ros.tools.ingest_rows import RowChecks, read_text
+from wais_ros.tools.outputs import write_params_output
 
 ODOMETRY = "nav_msgs/msg/Odometry"
 #: the beacons and the tag stand on the ground in Plaza (no heights given)
@@ -58,31 +61,63 @@ class PlazaData:
     heading_turn: float = 0.0
 
 
-def _table(path: Path, columns: int) -> np.ndarray:
-    try:
-        table = np.loadtxt(path, ndmin=2)
-    except (OSError, ValueError) as exc:
-        raise WaisError(f"cannot read {path}: {exc}") from exc
-    if table.shape[1] != columns or not np.all(np.isfinite(table)):
-        raise WaisError(f"{path}: expected {columns} finite columns, got shape {table.shape}")
-    return table
+def _table(path: Path, columns: int, checks: RowChecks) -> np.ndarray:
+    """The rows of a whitespace-separated table; a shorter row (the end of a file cut off) is
+    left out and counted, a word or a NaN is an error."""
+    rows = []
+    for number, line in enumerate(read_text(path).splitlines(), 1):
+        fields = line.split()
+        if not fields:
+            continue
+        if len(fields) < columns:
+            checks.drop(f"{path.name}/short_line")
+            continue
+        try:
+            row = [float(v) for v in fields]
+        except ValueError:
+            raise WaisError(f"{path}:{number}: not a line of numbers") from None
+        if len(row) != columns or not all(map(math.isfinite, row)):
+            raise WaisError(f"{path}:{number}: expected {columns} finite numbers")
+        rows.append(row)
+    if not rows:
+        raise WaisError(f"{path}: no rows")
+    return np.array(rows, dtype=np.float64)
 
 
-def read_plaza(prefix: str | Path) -> PlazaData:
-    """The dataset at ``PREFIX_DR.txt``, ``PREFIX_TD.txt``, ``PREFIX_.mat``."""
+def _mat_arrays(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """``GT`` (G, 4) and ``TL`` (B, 3) of a Plaza ``.mat``; WaisError for a damaged or foreign
+    file (scipy's errors for a cut or garbled one: OSError, zlib.error, ValueError, ...)."""
     from scipy.io import loadmat
+    from scipy.io.matlab import MatReadError
 
-    prefix = str(prefix)
+    try:
+        mat = loadmat(path)
+    except (OSError, ValueError, zlib.error, MatReadError) as exc:
+        raise WaisError(f"cannot read {path}: {exc or type(exc).__name__}") from None
+    if "GT" not in mat or "TL" not in mat:
+        raise WaisError(f"{path} holds no GT and TL arrays: not a Plaza dataset")
+    try:
+        gt, tl = np.asarray(mat["GT"], dtype=np.float64), np.asarray(mat["TL"], dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise WaisError(f"{path}: GT and TL are not arrays of numbers ({exc})") from None
+    if gt.ndim != 2 or gt.shape[1] != 4 or len(gt) == 0 or tl.ndim != 2 or tl.shape[1] != 3:
+        raise WaisError(f"{path}: GT must be (N, 4) and TL (B, 3), got {gt.shape}, {tl.shape}")
+    if not (np.all(np.isfinite(gt)) and np.all(np.isfinite(tl))):
+        raise WaisError(f"{path}: GT and TL must be finite")
+    return gt, tl
+
+
+def read_plaza(prefix: str | Path, checks: RowChecks | None = None) -> PlazaData:
+    """The dataset at ``PREFIX_DR.txt``, ``PREFIX_TD.txt``, ``PREFIX_.mat``; rows cut short are
+    counted in ``checks``."""
+    prefix, checks = str(prefix), checks or RowChecks()
     mat_path = Path(prefix + "_.mat")
     if not mat_path.exists():
         raise WaisError(f"not found: {mat_path} (PREFIX is the path without _DR.txt/_TD.txt/_.mat)")
-    mat = loadmat(mat_path)
-    if "GT" not in mat or "TL" not in mat:
-        raise WaisError(f"{mat_path} holds no GT and TL arrays: not a Plaza dataset")
-    gt, tl = np.asarray(mat["GT"], dtype=np.float64), np.asarray(mat["TL"], dtype=np.float64)
+    gt, tl = _mat_arrays(mat_path)
     data = PlazaData(
-        dr=_table(Path(prefix + "_DR.txt"), 3),
-        td=_table(Path(prefix + "_TD.txt"), 4),
+        dr=_table(Path(prefix + "_DR.txt"), 3, checks),
+        td=_table(Path(prefix + "_TD.txt"), 4, checks),
         gt=gt,
         beacons={int(row[0]): row[1:3].copy() for row in tl},
     )
@@ -95,29 +130,61 @@ def read_plaza(prefix: str | Path) -> PlazaData:
     return data
 
 
-def _odometry(data: PlazaData) -> list[OdometrySample]:
-    """The odometry steps integrated from the origin of ``odom`` (heading first, as driven)."""
+def _odometry(data: PlazaData, checks: RowChecks) -> list[OdometrySample]:
+    """The odometry steps integrated from the origin of ``odom`` (heading first, as driven);
+    a step whose stamp no recording can hold is left out (counted)."""
     t0 = data.gt[0, 0]
     x = y = yaw = 0.0
-    out = [OdometrySample(round(t0 * 1e9), np.zeros(3), quaternion_from_yaw(0.0))]
+    out = []
+    start = checks.stamp(t0 * 1e9, "GT")
+    if start is not None:
+        out.append(OdometrySample(start, np.zeros(3), quaternion_from_yaw(0.0)))
     for t, distance, turn in data.dr:
+        stamp = checks.stamp(t * 1e9, "DR")
+        if stamp is None:
+            continue
         x += distance * np.cos(yaw)
         y += distance * np.sin(yaw)
         yaw += turn
-        out.append(OdometrySample(round(t * 1e9), np.array([x, y, 0.0]), quaternion_from_yaw(yaw)))
+        out.append(OdometrySample(stamp, np.array([x, y, 0.0]), quaternion_from_yaw(yaw)))
     return out
 
 
-def _ground_truth(data: PlazaData) -> list[OdometrySample]:
-    return [
-        OdometrySample(
-            round(t * 1e9),
-            np.array([x, y, 0.0]),
-            quaternion_from_yaw(float(wrap_angle(h + data.heading_turn))),
-            frame_id="map",
+def _ground_truth(data: PlazaData, checks: RowChecks) -> list[OdometrySample]:
+    truth = []
+    for t, x, y, h in data.gt:
+        stamp = checks.stamp(t * 1e9, "GT")
+        if stamp is not None:
+            yaw = float(wrap_angle(h + data.heading_turn))
+            position = np.array([x, y, 0.0])
+            truth.append(OdometrySample(stamp, position, quaternion_from_yaw(yaw), frame_id="map"))
+    return truth
+
+
+def _ranges(data: PlazaData, checks: RowChecks) -> tuple[list[UwbRangeMeasurement], int]:
+    """The ranges uwb_node would take (the others counted), and how many name no beacon."""
+    ranges, unknown = [], 0
+    for t, sender, beacon, distance in data.td:
+        xy = data.beacons.get(int(beacon))
+        if xy is None:
+            unknown += 1
+            continue
+        stamp = checks.stamp(t * 1e9, "TD")
+        if stamp is None:
+            continue
+        measured = checks.range(
+            UwbRangeMeasurement(
+                stamp_ns=stamp,
+                anchor_id=anchor_id(int(beacon)),
+                tag_id=f"T{int(sender)}",
+                range_m=float(distance),
+                anchor_position=np.array([xy[0], xy[1], HEIGHT_M]),
+                frame_id="uwb_tag",
+            )
         )
-        for t, x, y, h in data.gt
-    ]
+        if measured is not None:
+            ranges.append(measured)
+    return ranges, unknown
 
 
 def anchor_id(beacon: int) -> str:
@@ -128,25 +195,13 @@ def ingest_plaza(
     prefix: str | Path, out: str | Path, storage: str = "mcap"
 ) -> tuple[dict[str, int], list[str]]:
     """Write the recording and its params file: the messages written per topic, and notes."""
-    data = read_plaza(prefix)
+    checks = RowChecks()
+    data = read_plaza(prefix, checks)
     kit = RosbagsKit()
-    events = [(o.stamp_ns, 0, "/odom", o) for o in _odometry(data)]
-    events += [(g.stamp_ns, 1, "/ground_truth", g) for g in _ground_truth(data)]
-    unknown = 0
-    for t, sender, beacon, distance in data.td:
-        xy = data.beacons.get(int(beacon))
-        if xy is None:
-            unknown += 1
-            continue
-        measurement = UwbRangeMeasurement(
-            stamp_ns=round(t * 1e9),
-            anchor_id=anchor_id(int(beacon)),
-            tag_id=f"T{int(sender)}",
-            range_m=float(distance),
-            anchor_position=np.array([xy[0], xy[1], HEIGHT_M]),
-            frame_id="uwb_tag",
-        )
-        events.append((measurement.stamp_ns, 2, "/uwb/range", measurement))
+    events = [(o.stamp_ns, 0, "/odom", o) for o in _odometry(data, checks)]
+    events += [(g.stamp_ns, 1, "/ground_truth", g) for g in _ground_truth(data, checks)]
+    ranges, unknown = _ranges(data, checks)
+    events += [(r.stamp_ns, 2, "/uwb/range", r) for r in ranges]
     events.sort(key=lambda e: e[:2])
     with BagWriter(out, storage=storage) as writer:
         for stamp, _, topic, item in events:
@@ -167,12 +222,10 @@ def ingest_plaza(
         f"# Parameters for the Plaza dataset {Path(str(prefix)).name} (wais ingest --format plaza)."
         "\n# The beacons' surveyed positions; ranges read ~2.8 m long (the hardware's bias).\n"
     )
-    (Path(out) / "params.yaml").write_text(
-        head + yaml.safe_dump(params, sort_keys=False, default_flow_style=None)
-    )
+    write_params_output(Path(out), Path(out) / "params.yaml", head, params)
     notes = []
     if data.heading_turn:
         notes.append("the GT heading points against the travel: turned by pi")
     if unknown:
         notes.append(f"{unknown} ranges to beacons TL does not list: dropped")
-    return counts, notes
+    return counts, notes + checks.notes()

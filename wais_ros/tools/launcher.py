@@ -1,4 +1,6 @@
-"""``wais launch``: the three nodes as processes (or one composed process) with one params file.
+"""``wais launch``: the nodes as processes (or one composed process) with one params file.
+
+The three Wi-Fi nodes by default; ``uwb_node`` too where there are UWB anchors (``--uwb``).
 
 A small process supervisor in the spirit of ``ros2 launch``: SIGINT/SIGTERM/SIGHUP are
 forwarded to every node (as one SIGINT); when one node dies the others are stopped and the exit
@@ -20,10 +22,16 @@ from pathlib import Path
 from ament_index_python.packages import get_package_prefix
 
 from wais_ros.core.config import parameter_specs, read_params_file
+from wais_ros.core.counters import ReportingConfig
 from wais_ros.core.errors import WaisError
 from wais_ros.tools.resources import ResourceSampler
 
-NODES = ("csi_node", "processing_node", "wifi_graph_node")
+#: the nodes started by default: the Wi-Fi half
+WIFI_NODES = ("csi_node", "processing_node", "wifi_graph_node")
+#: every node a launch can start
+NODES = (*WIFI_NODES, "uwb_node")
+#: the radios' front ends: a parameter both declare (``source``, ``port``, ...) is each one's own
+_SOURCE_NODES = {"csi_node", "uwb_node"}
 STOP_TIMEOUT_S = 15.0
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 _PR_SET_PDEATHSIG = 1
@@ -32,6 +40,7 @@ _CONFIGS = {
     "csi_node": ("csi_node.config", "CsiConfig"),
     "processing_node": ("processing_node.config", "ProcessingConfig"),
     "wifi_graph_node": ("wifi_graph_node.config", "GraphConfig"),
+    "uwb_node": ("uwb_node.config", "UwbConfig"),
 }
 #: parameters rclpy declares on every node
 _ROS_PARAMETERS = {"use_sim_time", "start_type_description_service"}
@@ -75,8 +84,10 @@ def route_overrides(nodes: list[str], ros_args: list[str]) -> list[str]:
     A node refuses a parameter it does not declare (a misspelling must not pass silently), so an
     override given once to the whole launch goes to the nodes it is meant for. rclpy's own
     parameters (``use_sim_time``, ``qos_overrides.*``) and node-targeted ones pass unchanged;
-    WaisError if no node declares the name.
+    WaisError if no node declares the name, or if both radios' front ends do (csi_node's
+    ``port`` is a UDP port, uwb_node's a serial device): name the node, ``-p uwb_node:port:=...``.
     """
+    shared = {spec.name for spec in parameter_specs(ReportingConfig)}
     routed: list[str] = []
     args = iter(ros_args)
     for arg in args:
@@ -91,6 +102,12 @@ def route_overrides(nodes: list[str], ros_args: list[str]) -> list[str]:
         owners = [node for node in nodes if name in _declared(node)]
         if not owners:
             raise WaisError(f"no node of this launch ({', '.join(nodes)}) has parameter '{name}'")
+        if set(owners) >= _SOURCE_NODES and name not in shared:
+            value = rule.split(":=", 1)[-1]
+            raise WaisError(
+                f"'{name}' is a parameter of both csi_node and uwb_node, each its own: say "
+                f"which, -p csi_node:{name}:={value} or -p uwb_node:{name}:={value}"
+            )
         for node in owners:
             routed += [arg, f"{node}:{rule}"]
     return routed
@@ -136,7 +153,7 @@ def launch(
     there as JSON when the nodes stop.
     """
     params = Path(params)
-    nodes = list(nodes or NODES)
+    nodes = list(nodes or WIFI_NODES)
     unknown = [n for n in nodes if n not in NODES]
     if unknown:
         raise WaisError(f"unknown node(s): {', '.join(unknown)} (known: {', '.join(NODES)})")

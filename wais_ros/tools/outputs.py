@@ -5,8 +5,12 @@ left behind to pass for a result (a JSON cut in half, a truncated PNG, a run's s
 """
 
 import os
+import shutil
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
+
+import yaml
 
 from wais_ros.core.errors import WaisError
 
@@ -42,3 +46,18 @@ def write_output(path: str | Path, write: Callable[[Path], None], what: str) -> 
 def write_text_output(path: str | Path, text: str, what: str) -> None:
     """:func:`write_output` of a text."""
     write_output(path, lambda target: target.write_text(text), what)
+
+
+def write_params_output(recording: Path, path: Path, head: str, params: dict[str, Any]) -> None:
+    """Write the params file a recording needs (``head`` comments, then the YAML) whole or not
+    at all; when it cannot be, the recording goes too (without its anchors or radio it would
+    pass for complete) and a WaisError says why."""
+    text = head + yaml.safe_dump(params, sort_keys=False, default_flow_style=None)
+    try:
+        write_text_output(path, text, "params file")
+    except WaisError:
+        if recording.is_dir():
+            shutil.rmtree(recording, ignore_errors=True)
+        else:
+            recording.unlink(missing_ok=True)
+        raise

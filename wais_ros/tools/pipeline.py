@@ -36,6 +36,7 @@ from wais_ros.core.messages import (
 from wais_ros.core.time import NS_PER_S
 from wais_ros.core.topics import Root
 from wais_ros.core.uwb import UwbRangeMeasurement
+from wais_ros.core.walls import WALL_MAP, wall_map_msg
 from wais_ros.tools.outputs import write_text_output
 from wais_ros.tools.uwb_run import UwbChain
 from wifi_graph_node.batch import batch_optimum
@@ -114,6 +115,10 @@ class _Outputs:
         )
         aps = ap_map_msg(self.kit, stamp_ns, frame, graph.access_points())
         self.writer.write(Root.ACCESS_POINTS, "rf_msgs/msg/AccessPointMap", stamp_ns, aps)
+        walls = graph.uwb_walls()  # use_uwb_walls: the graph's, beside uwb_node's
+        if walls:
+            msg = wall_map_msg(self.kit, stamp_ns, frame, walls)
+            self.writer.write(Root.UWB_WALLS, WALL_MAP, stamp_ns, msg)
 
 
 class _ChunkedEstimator:
@@ -154,6 +159,8 @@ class _Chain:
         self.summary = RunSummary(hop_s=estimator.config.hop_s)
         #: False for a recording without odometry: bearings are written, nothing is fused
         self.fuse = True
+        #: range-only: the stand-in odometry at each range's stamp (``range_only``)
+        self.walk: RandomWalkOdometry | None = None
         self.next_snapshot: int | None = None
 
     def odometry(self, msg: Any) -> None:
@@ -182,6 +189,8 @@ class _Chain:
         t0 = time.process_time()
         self.graph.add_range(r)
         self.summary.graph_cpu_s += time.process_time() - t0
+        if self.walk is not None:  # as the node does with range_only
+            self.odometry_sample(self.walk.at(r.stamp_ns))
 
     def csi(self, msg: Any) -> None:
         self.summary.frames += 1
@@ -229,21 +238,22 @@ def run_pipeline(
     """
     processing_config = load_config(ProcessingConfig, params, "processing_node")
     graph_config = load_config(GraphConfig, params, "wifi_graph_node")
-    # the batch optimum needs every factor; the real-time estimate is the same either way
-    graph_config = replace(graph_config, batch_history=batch)
+    # the batch optimum needs every factor, wais eval the whole smoothed path; the real-time
+    # estimate is the same either way
+    graph_config = replace(graph_config, batch_history=batch, path_max_poses=0)
     available = topics_of(bag)
     # a recording names its topics resolved in the root namespace
     csi_topic = topics.absolute(processing_config.csi_topic)
     odom_topic = topics.absolute(graph_config.odom_topic)
-    fuse = odom_topic in available
     has_uwb = "/uwb/range" in available
-    walk = None
-    if not fuse and has_uwb:
-        log(f"{bag} has no odometry: UWB ranges alone, a random walk between keyframes")
-        walk = RandomWalkOdometry(
-            graph_config.range_only_walk, graph_config.odom_frame, graph_config.base_frame
-        )
-        fuse = True
+    # range-only as the node does it (range_only), or on a recording of ranges alone
+    range_only = graph_config.range_only or (odom_topic not in available and has_uwb)
+    if range_only and not has_uwb:
+        raise WaisError(f"{bag} has no UWB ranges on /uwb/range: nothing for range_only")
+    if range_only:
+        why = "range_only" if graph_config.range_only else "no odometry"
+        log(f"{bag}: UWB ranges alone ({why}), a random walk between keyframes")
+    fuse = range_only or odom_topic in available
     if not fuse:
         if csi_topic not in available:
             raise WaisError(
@@ -272,11 +282,13 @@ def run_pipeline(
         outputs = _Outputs(writer, graph_config)
         chain = _Chain(estimator, graph, outputs)
         chain.fuse = fuse
+        chain.walk = RandomWalkOdometry(graph_config) if range_only else None
         summary = chain.summary
         summary.bearings_from = bearing_input
         uwb = UwbChain(params, bag, writer) if has_uwb else None
         uwb_topics = uwb.topics if uwb is not None else []
-        wanted = [t for t in (bearing_input, odom_topic, *uwb_topics) if t in available]
+        odometry = [] if range_only else [odom_topic]
+        wanted = [t for t in (bearing_input, *odometry, *uwb_topics) if t in available]
         messages = read_messages(bag, wanted)
         for m in tqdm(messages, desc="wais run", unit="msg", disable=not progress):
             first = m.stamp_ns if first is None else first
@@ -286,8 +298,6 @@ def run_pipeline(
                 chain.odometry(m.msg)
             elif m.topic in uwb_topics:
                 chain.uwb_range(uwb.message(m.topic, m.msg))
-                if walk is not None:
-                    chain.odometry_sample(walk.at(m.stamp_ns))
             elif m.topic == csi_topic:
                 chain.csi(m.msg)
             else:

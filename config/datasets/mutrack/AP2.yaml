@@ -28,6 +28,9 @@ processing_node:
     rx_position: [0.0, 0.0575, 0.0, 0.0, 0.0, -0.0575]
     rx_chains: [0, 1, 3]
     compensation_dir: "config/datasets/mutrack/compensation"
+    # joint AoA-ToF MUSIC (processing_node.ula_tof): separates paths by delay that the 3
+    # antennas alone merge; D1 median 9 / 14 / 14 deg at AP2 / AP3 / AP5 against PCAB's 21 / 18 / 24
+    algo: "ula_tof"
     # RSSI 0 = unknown (plain Nexmon payload); with --radiotap the monitor's -30..-55 dBm
     rssi_threshold: -100.0
     # a linear array sees a half plane: its front

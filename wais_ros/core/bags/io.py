@@ -11,7 +11,6 @@ from types import TracebackType
 from typing import Any, NamedTuple
 
 from rosbags.highlevel import AnyReader, AnyReaderError
-from rosbags.interfaces import Connection
 from rosbags.rosbag1 import ReaderError as Ros1ReaderError
 from rosbags.rosbag1 import Writer as Ros1Writer
 from rosbags.rosbag1 import WriterError as Ros1WriterError
@@ -20,6 +19,7 @@ from rosbags.serde import SerdeError
 from rosbags.typesys import TypesysError
 from rosbags.typesys.store import Typestore
 
+from wais_ros.core.bags.stream import torn_recording
 from wais_ros.core.bags.types import ros1_typestore, ros2_typestore
 from wais_ros.core.errors import WaisError
 
@@ -76,47 +76,71 @@ def is_incomplete(path: Path) -> bool:
 
 
 @contextmanager
-def _open(path: str | Path) -> Iterator[AnyReader]:
-    """A reader of a rosbag2 or ROS 1 recording; a damaged file is a WaisError naming it."""
-    path = _reader_path(Path(path))
-    if not path.exists():
-        raise WaisError(f"recording not found: {path}")
-    if is_incomplete(path):
-        raise WaisError(
-            f"{path} is an unfinished recording (its writer was killed or ran out of disk); "
-            f"`wais recover {path}` rewrites what it holds as a complete one"
-        )
+def _reading(path: Path) -> Iterator[None]:
+    """Translate what a damaged or foreign recording raises into a WaisError naming it."""
     try:
-        with AnyReader([path], default_typestore=ros2_typestore()) as reader:
-            yield reader
+        yield
     except READ_ERRORS as exc:
         raise WaisError(f"cannot read recording {path}: {exc}") from exc
 
 
-def _connections(
-    reader: AnyReader, path: str | Path, topics: Iterable[str] | None
-) -> list[Connection]:
-    """The reader's connections on ``topics`` (all when None); WaisError if none of them."""
+def _unfinished(path: str | Path) -> Path | None:
+    """The recording ``path`` for reading, or None when it is a complete one; WaisError if it is
+    absent. An unfinished one is read through mcap's stream reader (:mod:`.stream`)."""
+    path = _reader_path(Path(path))
+    if not path.exists():
+        raise WaisError(f"recording not found: {path}")
+    return path if is_incomplete(path) else None
+
+
+@contextmanager
+def _open(path: str | Path) -> Iterator[AnyReader]:
+    """A reader of a complete rosbag2 or ROS 1 recording; a damaged file is a WaisError."""
+    path = _reader_path(Path(path))
+    with _reading(path), AnyReader([path], default_typestore=ros2_typestore()) as reader:
+        yield reader
+
+
+def _wanted(present: dict[str, str], path: str | Path, topics: Iterable[str] | None) -> set[str]:
+    """The topics of ``present`` asked for (all when None); WaisError if none of them."""
     if topics is None:
-        return list(reader.connections)
-    wanted = set(topics)
-    connections = [c for c in reader.connections if c.topic in wanted]
-    if not connections:
-        present = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
+        return set(present)
+    wanted = set(topics) & set(present)
+    if not wanted:
+        have = ", ".join(sorted(present)) or "none"
         raise WaisError(
-            f"{path} has none of the topics {', '.join(sorted(wanted))} (it has: {present})"
+            f"{path} has none of the topics {', '.join(sorted(set(topics)))} (it has: {have})"
         )
-    return connections
+    return wanted
+
+
+def _messages(path: str | Path, topics: Iterable[str] | None) -> Iterator[tuple[Any, ...]]:
+    """``(topic, msgtype, stamp_ns, cdr_bytes, deserialize)`` of a recording, by time."""
+    torn = _unfinished(path)
+    if torn is not None:
+        with _reading(torn):
+            recording = torn_recording(torn)
+            wanted = _wanted(recording.topics, path, topics)
+            for topic, msgtype, stamp, raw in recording.messages(wanted):
+                yield topic, msgtype, stamp, raw, recording.store.deserialize_cdr
+        return
+    with _open(path) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        wanted = _wanted(types, path, topics)
+        connections = [c for c in reader.connections if c.topic in wanted]
+        for conn, stamp, raw in reader.messages(connections=connections):
+            yield conn.topic, conn.msgtype, stamp, raw, reader.deserialize
 
 
 def read_messages(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
     """Every message on ``topics`` (all when None) of a rosbag2 or ROS 1 recording, by time.
 
+    An unfinished mcap (its writer killed) is read up to where it ends, with one warning.
     WaisError when the recording is missing, unreadable, or has none of the asked topics.
     """
-    with _open(path) as reader:
-        for conn, stamp, raw in reader.messages(connections=_connections(reader, path, topics)):
-            yield BagMessage(conn.topic, conn.msgtype, stamp, reader.deserialize(raw, conn.msgtype))
+    with _reading(Path(path)):
+        for topic, msgtype, stamp, raw, deserialize in _messages(path, topics):
+            yield BagMessage(topic, msgtype, stamp, deserialize(raw, msgtype))
 
 
 def read_raw(
@@ -128,9 +152,8 @@ def read_raw(
     """
     if Path(path).suffix == ".bag":
         raise WaisError(f"{path} is a ROS 1 bag: convert it with `wais ingest {path} --out BAG`")
-    with _open(path) as reader:
-        for conn, stamp, raw in reader.messages(connections=_connections(reader, path, topics)):
-            yield conn.topic, conn.msgtype, stamp, bytes(raw)
+    for topic, msgtype, stamp, raw, _ in _messages(path, topics):
+        yield topic, msgtype, stamp, bytes(raw)
 
 
 def recording_fingerprint(path: str | Path) -> str:
@@ -159,7 +182,11 @@ def recording_fingerprint(path: str | Path) -> str:
 
 
 def topics_of(path: str | Path) -> dict[str, str]:
-    """``{topic: msgtype}`` of a recording."""
+    """``{topic: msgtype}`` of a recording (of an unfinished mcap: those it has messages on)."""
+    torn = _unfinished(path)
+    if torn is not None:
+        with _reading(torn):
+            return dict(torn_recording(torn).topics)
     with _open(path) as reader:
         return {c.topic: c.msgtype for c in reader.connections}
 
@@ -172,10 +199,10 @@ class BagWriter:
     writes a ROS 1 ``.bag`` the same way.
 
     Nothing half-written passes for complete: while it is written the recording holds an
-    ``INCOMPLETE`` marker (readers refuse it) and ``metadata.yaml`` comes only with a clean
-    close. A failed write is a WaisError; leaving the block with an error removes the output,
-    or with ``keep_partial`` (a live recording: what came is worth keeping) leaves it marked,
-    for ``wais recover``.
+    ``INCOMPLETE`` marker (readers warn that it was not closed) and ``metadata.yaml`` comes
+    only with a clean close. A failed write is a WaisError; leaving the block with an error
+    removes the output, or with ``keep_partial`` (a live recording: what came is worth
+    keeping) leaves it marked, for ``wais recover``.
     """
 
     def __init__(
@@ -264,7 +291,14 @@ class BagWriter:
         return self.store.serialize_cdr(msg, msgtype)
 
     def write(self, topic: str, msgtype: str, stamp_ns: int, msg: Any) -> None:
-        self.write_raw(topic, msgtype, stamp_ns, self.serialize(msg, msgtype))
+        try:
+            data = self.serialize(msg, msgtype)
+        except (struct.error, SerdeError) as exc:  # a stamp past 2038, a count beyond its type
+            raise WaisError(
+                f"cannot write recording {self.path}: a {topic} message at {stamp_ns} ns holds "
+                f"a value its type cannot ({exc})"
+            ) from None
+        self.write_raw(topic, msgtype, stamp_ns, data)
 
 
 class Ros1BagWriter(BagWriter):

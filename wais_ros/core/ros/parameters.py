@@ -4,7 +4,8 @@ The node's overrides (``-p``, ``--params-file``) go through the same check as ``
 params file (:func:`wais_ros.core.config.config_from_mapping`) before anything is declared: an
 int where a float is expected (``fixed_lag: 60``) is taken as that float instead of crashing
 rclpy's typed declaration, and a name the node does not declare is an error instead of being
-ignored (rclpy drops undeclared overrides without a word).
+ignored (rclpy drops undeclared overrides without a word), as is a params file section that
+misspells a node's name.
 """
 
 import array
@@ -17,9 +18,9 @@ from rclpy.parameter import Parameter
 
 from wais_ros.core.config import (
     ParameterSpec,
+    check_params_file,
     config_from_mapping,
     parameter_specs,
-    warn_unknown_sections,
 )
 
 T = TypeVar("T")
@@ -77,12 +78,13 @@ def node_overrides(node: Node) -> dict[str, Any]:
 def declare_config(node: Node, cls: type[T]) -> T:
     """Check the node's overrides, declare every field of ``cls`` and return the values in effect.
 
-    ConfigError (the node exits 2 with one line) for an unknown name or a value of a wrong type.
+    ConfigError (the node exits 2 with one line) for an unknown name, a value of a wrong type, or
+    a params file section that misspells a node of the suite.
     """
     argv = sys.argv
     for i, arg in enumerate(argv[:-1]):
-        if arg == "--params-file":  # a misspelled node section leaves this node at defaults
-            warn_unknown_sections(argv[i + 1])
+        if arg == "--params-file":  # a misspelled node section would leave a node at defaults
+            check_params_file(argv[i + 1])
     overrides = node_overrides(node)
     for spec in parameter_specs(cls):
         # rclpy reads an empty YAML list (``anchors: []``) as a value of no type: None

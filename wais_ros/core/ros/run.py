@@ -2,7 +2,8 @@
 
 A node's own worker (csi_node's and uwb_node's source) runs in a :class:`NodeThread`: if it
 dies, the node ends with status 1 instead of staying up half-dead, so ``wais launch`` and a
-user's supervisor see it.
+user's supervisor see it. What it publishes goes through :func:`publish_or_drop`: a message the
+middleware cannot take (a burst, a slow subscriber) is a counted drop, not the worker's death.
 """
 
 import sys
@@ -10,8 +11,10 @@ import threading
 from collections.abc import Callable
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.utilities import try_shutdown
 
 from wais_ros.core.errors import WaisError
@@ -58,6 +61,17 @@ class NodeThread:
         """Ask the worker to stop and wait for it a while (it is a daemon thread)."""
         self.stop_event.set()
         self._thread.join(timeout=timeout_s)
+
+
+def publish_or_drop(publisher: Publisher, msg: object, drop: Callable[[str], None]) -> bool:
+    """Publish ``msg``; when rcl refuses ("cannot publish data": a burst, a slow reader), count
+    ``drop("publish_failed")`` and go on. False when dropped."""
+    try:
+        publisher.publish(msg)
+    except RCLError:
+        drop("publish_failed")
+        return False
+    return True
 
 
 def close_node(node: Node) -> None:

@@ -28,6 +28,8 @@ SHOWN = [
     ("uwb_ate_rmse_m", "UWB tag track error RMSE, horizontal (m)"),
     ("wall_error_median_m", "UWB wall offset error median (m)"),
     ("walls_found", "UWB true walls mapped"),
+    ("graph_wall_error_median_m", "UWB wall offset error median, the graph's (m)"),
+    ("graph_walls_found", "UWB true walls mapped by the graph"),
     ("speedup", "offline speed (x real time)"),
     ("total_cpu_mean_cores", "live CPU, all nodes (cores)"),
     ("total_rss_peak_mb", "live RSS, all nodes (MB)"),

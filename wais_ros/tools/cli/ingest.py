@@ -41,6 +41,7 @@ from wais_ros.core.messages import (
     wifi_from_frame,
 )
 from wais_ros.core.uwb import UWB_CIR, UWB_RANGE, UwbCirSample, uwb_cir_msg, uwb_range_msg
+from wais_ros.tools.ingest_rows import in_ros_time
 
 WIFI = "rf_msgs/msg/Wifi"
 #: ROS 1 WAIS topics -> (rosbag2 topic, msgtype)
@@ -99,6 +100,9 @@ def ingest_capture(
     ingest = CsiIngest(config)
     topic = topics.absolute(config.topic)
     for frame in capture_frames(PcapReader(path, config.port, ingest.counters), ingest):
+        if not in_ros_time(frame.stamp_ns):  # a record's seconds past 2038 (uint32 in pcap)
+            ingest.counters.drop("capture/bad_stamp")
+            continue
         if rssi is not None:
             frame = rssi.fill(frame)
         writer.write(topic, WIFI, frame.stamp_ns, wifi_from_frame(kit, frame))
@@ -140,7 +144,11 @@ def ingest_decaranging(
     """A DecaRanging log's CIRs and ranges into ``/uwb/cir`` and ``/uwb/range``."""
     ingest = UwbIngest(dataclasses.replace(config, source="log", path=str(path)))
     cir_topic, range_topic = topics.absolute(config.cir_topic), topics.absolute(config.range_topic)
-    with open_log(path) as lines:
+    try:
+        log = open_log(path)
+    except OSError as exc:
+        raise WaisError(f"cannot read DecaRanging log {path}: {exc.strerror or exc}") from None
+    with log as lines:
         items = log_measurements(
             read_log(lines, ingest),
             log_start_ns(path),
@@ -149,6 +157,9 @@ def ingest_decaranging(
             config.frame_id,
         )
         for item in items:
+            if not in_ros_time(item.stamp_ns):  # a log "created" in 9999
+                ingest.drop("bad_stamp")
+                continue
             if isinstance(item, UwbCirSample):
                 cir = ingest.cir(item)
                 if cir is not None:
@@ -192,8 +203,8 @@ def run(args: argparse.Namespace) -> int:
     if args.format == "hanyang":
         from wais_ros.tools.ingest_hanyang import ingest_hanyang
 
-        counts, _ = ingest_hanyang(source, args.out, args.storage)
-        return _report_written(args.out, counts, [], "the anchors, the tag's height")
+        counts, data = ingest_hanyang(source, args.out, args.storage)
+        return _report_written(args.out, counts, data.notes, "the anchors, the tag's height")
     if not source.exists():
         raise WaisError(f"not found: {source}")
     if args.radiotap and (is_decaranging_log(source) or source.suffix == ".bag"):

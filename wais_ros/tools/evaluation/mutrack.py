@@ -269,6 +269,10 @@ class ApReport:
     authors_aoa: np.ndarray
 
 
+#: the bearing algorithms compared: the spatial-only default, and the joint AoA-ToF one
+ALGOS = ("pcab", "ula_tof")
+
+
 def evaluate_ap(root: Path, ap: str, algo: str = "pcab") -> ApReport:
     """The bearing errors of D1 at the six processed spots as ``ap`` measured them."""
     spots = processed_spots(root, ap)
@@ -306,3 +310,39 @@ def position_errors(root: Path, aoas: dict[str, np.ndarray]) -> np.ndarray:
         point = intersect_bearings(aps, [float(aoas[ap][k]) for ap in aps])
         errors.append(float(np.linalg.norm(point - truth[spot - 1])))
     return np.array(errors)
+
+
+def plane_wave_residuals_deg(spot: Spot) -> np.ndarray:
+    """The phase of cores 1 and 3 against core 0 (summed over packets and subcarriers) minus
+    that of a single plane wave from the surveyed bearing, degrees: what a receiver's constant
+    chain offsets would leave the same for every transmitter, and multipath makes differ."""
+    bins = AUTHORS_SUBCARRIERS + N_RAW_20MHZ // 2
+    csi = np.array([f.csi[bins][:, list(CORES), 0] for f in spot.frames])
+    slots = np.array(ANTENNA_SLOTS, dtype=float) - 1.0
+    freq = (2407.0 + 5.0 * CHANNEL) * 1e6
+    plane = 2.0 * np.pi * freq / 299_792_458.0 * slots * SPACING_M * np.sin(spot.truth)
+    lag = np.sum(csi[:, :, 1:] * csi[:, :, :1].conj(), axis=(0, 1))
+    return np.degrees(wrap_angle(np.angle(lag) - (plane[1:] - plane[0])))
+
+
+def circular_spread_deg(residuals_deg: np.ndarray) -> np.ndarray:
+    """Circular standard deviation over the rows (transmitters), per column, degrees."""
+    length = np.abs(np.mean(np.exp(1j * np.radians(residuals_deg)), axis=0))
+    return np.degrees(np.sqrt(-2.0 * np.log(np.maximum(length, 1e-12))))
+
+
+def offset_check(root: Path, ap: str) -> tuple[np.ndarray, np.ndarray]:
+    """Is it a per-capture offset of the receiver chains? The spread (deg, cores 1 and 3) of the
+    plane-wave residuals over the four phones of one capture (mean over the two raw captures),
+    and over D1's six captures. Equal spreads: the offset is per transmitter and spot, not per
+    capture (a chain offset would give 0 within a capture)."""
+    within = [
+        circular_spread_deg(
+            np.array([plane_wave_residuals_deg(s) for s in captured_spots(root, ap, c)])
+        )
+        for c in CAPTURED_SPOTS
+    ]
+    across = circular_spread_deg(
+        np.array([plane_wave_residuals_deg(s) for s in processed_spots(root, ap)])
+    )
+    return np.mean(within, axis=0), across

@@ -32,6 +32,8 @@ from wais_ros.core.uwb import UwbRangeMeasurement, range_from_msg
 from wais_ros.tools.evaluation.trajectory import ap_errors, trajectory_errors
 from wais_ros.tools.evaluation.uwb import (
     WallLine,
+    graph_wall_errors,
+    graph_wall_map,
     range_errors,
     uwb_ate,
     uwb_figures,
@@ -64,8 +66,9 @@ class RunData:
     bearings: list[BearingMeasurement] = field(default_factory=list)
     uwb_ranges: list[UwbRangeMeasurement] = field(default_factory=list)
     uwb_poses: list[OdometrySample] = field(default_factory=list)
-    #: the last /uwb/walls
+    #: the last /uwb/walls of uwb_node, and of wifi_graph_node (use_uwb_walls)
     uwb_walls: list[WallLine] = field(default_factory=list)
+    graph_walls: list[WallLine] = field(default_factory=list)
 
 
 @dataclass
@@ -112,6 +115,8 @@ def read_run(path: str | Path) -> RunData:
             data.uwb_ranges.append(range_from_msg(m.msg))
         elif m.topic == Root.UWB_POSE:
             data.uwb_poses.append(odometry_from_msg(m.msg))
+        elif m.topic == Root.UWB_WALLS and graph_wall_map(walls := walls_from_msg(m.msg)):
+            data.graph_walls = walls
         elif m.topic == Root.UWB_WALLS:
             data.uwb_walls = walls_from_msg(m.msg)
         else:
@@ -212,6 +217,8 @@ def evaluate(run: RunData, reference: ReferenceData, hop_s: float = 0.5) -> dict
         figures.update(uwb_ate(run.uwb_poses, truth, reference.tag_pose))
     if reference.walls and (run.uwb_walls or run.uwb_poses):
         figures.update(wall_errors(run.uwb_walls, reference.walls))
+    if reference.walls and run.graph_walls:
+        figures.update(graph_wall_errors(run.graph_walls, reference.walls))
     if run.bearings and reference.access_points:
         figures.update(
             bearing_figures(

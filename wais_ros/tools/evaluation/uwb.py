@@ -19,6 +19,7 @@ from wais_ros.core.geometry import pose_from_xyzrpy
 from wais_ros.core.measurements import OdometrySample
 from wais_ros.core.trajectory import PoseTrajectory
 from wais_ros.core.uwb import UwbCirSample, UwbRangeMeasurement, parse_anchors
+from wais_ros.core.walls import GRAPH_WALL_PREFIX
 
 if TYPE_CHECKING:
     from wais_ros.tools.sim.scenario import Scenario
@@ -309,6 +310,19 @@ def wall_errors(
         "walls_true": len(true),
         "walls_mapped": len(mapped),
     }
+
+
+def graph_wall_map(walls: Sequence[WallLine]) -> bool:
+    """Whether a ``/uwb/walls`` map is wifi_graph_node's (``use_uwb_walls``), not uwb_node's:
+    both publish there."""
+    return bool(walls) and all(w.id.startswith(GRAPH_WALL_PREFIX) for w in walls)
+
+
+def graph_wall_errors(
+    mapped: Sequence[WallLine], true: Sequence[WallLine]
+) -> dict[str, float | int | None]:
+    """:func:`wall_errors` of the graph's walls, as ``graph_wall_error_median_m`` etc."""
+    return {f"graph_{k}": v for k, v in wall_errors(mapped, true).items()}
 
 
 #: the UWB paper, Section IV-B (Fig. 6): tracking of 19 waypoints, without and with the KF

@@ -11,17 +11,20 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from wais_ros.core.errors import WaisError
 from wais_ros.core.ros.run import FAILED, NodeThreadError, close_node
+from wais_ros.tools.launcher import WIFI_NODES
 
 
 def _node_classes() -> dict[str, type]:
     from csi_node.node import CsiNode
     from processing_node.node import ProcessingNode
+    from uwb_node.node import UwbNode
     from wifi_graph_node.node import WifiGraphNode
 
     return {
         "csi_node": CsiNode,
         "processing_node": ProcessingNode,
         "wifi_graph_node": WifiGraphNode,
+        "uwb_node": UwbNode,
     }
 
 
@@ -29,7 +32,7 @@ def main() -> int:
     argv = sys.argv
     split = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
     classes = _node_classes()
-    names = argv[1:split] or list(classes)
+    names = argv[1:split] or list(WIFI_NODES)
     rclpy.init(args=argv)
     executor = SingleThreadedExecutor()
     nodes = []

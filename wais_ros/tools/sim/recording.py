@@ -8,12 +8,11 @@ run the pipeline on it.
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from wais_ros.core.bags.io import STORAGES, BagWriter, Ros1BagWriter
 from wais_ros.core.bags.kit import RosbagsKit
 from wais_ros.core.bags.types import ros1_typestore
 from wais_ros.core.errors import WaisError
+from wais_ros.tools.outputs import write_params_output
 from wais_ros.tools.sim.scenario import Scenario
 from wais_ros.tools.sim.uwb_spec import anchor_parameter
 
@@ -70,18 +69,18 @@ def params_for(scenario: Scenario) -> dict:
     }
     if scenario.uwb is not None:  # the operator's survey of the anchors, the tag's mounting
         tag = scenario.uwb.tag
-        params["uwb_node"] = {
-            "ros__parameters": {
-                "anchors": anchor_parameter(scenario.uwb),
-                "tag_id": tag.id,
-                "tag_pose": [float(v) for v in tag.pose],
-            }
+        survey = {
+            "anchors": anchor_parameter(scenario.uwb),
+            "tag_pose": [float(v) for v in tag.pose],
         }
+        graph.update(survey)  # both nodes fuse the ranges: both get the survey
+        params["uwb_node"] = {"ros__parameters": {**survey, "tag_id": tag.id}}
     return params
 
 
-def write_params(path: Path, scenario: Scenario, seed: int) -> None:
-    """The params file for running the pipeline on the recording (ROS 2 --params-file YAML)."""
+def write_params(path: Path, scenario: Scenario, seed: int, recording: Path) -> None:
+    """The params file for running the pipeline on the recording (ROS 2 --params-file YAML),
+    whole or not at all: a WaisError (and no recording) when it cannot be written."""
     calibrated = "calibrated" if scenario.radio.hardware_seed is None else "UNCALIBRATED"
     head = (
         f"# Parameters for the simulated recording of scenario '{scenario.name}' (seed {seed}).\n"
@@ -92,6 +91,4 @@ def write_params(path: Path, scenario: Scenario, seed: int) -> None:
             else ".\n"
         )
     )
-    path.write_text(
-        head + yaml.safe_dump(params_for(scenario), sort_keys=False, default_flow_style=None)
-    )
+    write_params_output(recording, path, head, params_for(scenario))

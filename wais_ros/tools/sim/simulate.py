@@ -343,7 +343,7 @@ def simulate(
         last = float(truth.t[truth.t < duration][-1])
         run.uwb = _uwb_link(scenario, plan, last, np.random.default_rng(streams[-1]))
         frames_written = _write_recording(run, path, storage, ros1, progress)
-        write_params(params_path, scenario, int(seed))
+        write_params(params_path, scenario, int(seed), path)
     except OSError as exc:
         raise WaisError(f"cannot write {path}: {exc.strerror or exc}") from exc
 
