@@ -6,6 +6,7 @@ import io
 import os
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -173,3 +174,21 @@ if __name__ == "__main__":  # FullDisk's "inject" mode: faults.py FOLDER BYTES W
     from wais_ros.tools.cli.main import main
 
     sys.exit(main(sys.argv[3:]))
+
+
+def counts_after_source_ends(node_class: Any, args: list[str], timeout_s: float) -> dict[str, int]:
+    """Start a node in this process with ``args`` (rclpy's argv), wait up to ``timeout_s`` for
+    its source thread to end, and return its counters; the node and rclpy are shut down after."""
+    import rclpy
+
+    rclpy.init(args=args)
+    node = node_class()
+    try:
+        deadline = time.monotonic() + timeout_s
+        while node._thread._thread.is_alive() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        return node._snapshot()
+    finally:
+        node.close()
+        node.destroy_node()
+        rclpy.shutdown()

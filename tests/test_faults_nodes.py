@@ -32,6 +32,7 @@ from processing_node.config import ProcessingConfig
 from processing_node.estimator import BearingEstimator
 from tests.csi.packets import payload
 from tests.csi.shared import SHARED_PCAP
+from tests.faults import counts_after_source_ends
 from tests.graph.world import make_world
 from tests.processing.channel import moving_frames
 from wais_ros.core.config import read_params_file
@@ -165,17 +166,7 @@ def test_csi_node_counts_frames_it_cannot_publish_and_keeps_its_source(monkeypat
         "-p",
         "rate:=0.0",
     ]
-    rclpy.init(args=args)
-    node = CsiNode()
-    try:
-        deadline = time.monotonic() + 30
-        while node._thread._thread.is_alive() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        counts = node._snapshot()
-    finally:
-        node.close()
-        node.destroy_node()
-        rclpy.shutdown()
+    counts = counts_after_source_ends(CsiNode, args, timeout_s=30)
     assert counts["frames"] > 10
     assert counts["dropped/publish_failed"] == counts["frames"]
 

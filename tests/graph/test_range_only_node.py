@@ -16,32 +16,22 @@ import numpy as np
 import pytest
 import yaml
 
+from tests.uwb.labyrinth import DATA, write_labyrinth
 from wais_ros.core.bags.io import BagWriter, read_messages
 from wais_ros.core.bags.kit import RosbagsKit
 from wais_ros.core.messages import odometry_from_msg, odometry_msg
-from wais_ros.core.uwb import UWB_RANGE, range_from_msg, uwb_range_msg
+from wais_ros.core.uwb import range_from_msg, uwb_range_msg
 from wais_ros.tools.evaluation.trajectory import trajectory_errors
 from wais_ros.tools.ingest_librsf import read_librsf
 from wais_ros.tools.pipeline import run_pipeline
 
-DATA = Path(__file__).parents[1] / "uwb" / "data" / "librsf-labyrinth" / "Indoor_UWB_Input.txt"
 BIN = Path(sys.executable).parent
 
 
 def _recording(root: Path) -> tuple[Path, Path, list]:
     """The ranges, the wheels and the truth in a bag; params for range-only; the truth."""
-    odometry, ranges, truth = read_librsf(DATA)
-    kit, bag = RosbagsKit(), root / "labyrinth"
-    with BagWriter(bag) as writer:
-        for g in truth:
-            writer.write("/ground_truth", "nav_msgs/msg/Odometry", g.stamp_ns, odometry_msg(kit, g))
-        for o in odometry:
-            writer.write("/odom", "nav_msgs/msg/Odometry", o.stamp_ns, odometry_msg(kit, o))
-        for r in ranges:
-            writer.write("/uwb/range", UWB_RANGE, r.stamp_ns, uwb_range_msg(kit, r))
-    anchors = sorted(
-        {f"{r.anchor_id}={r.anchor_position[0]:g},{r.anchor_position[1]:g},0" for r in ranges}
-    )
+    bag = root / "labyrinth"
+    anchors, truth = write_labyrinth(bag, wheels=True)
     graph = {
         "range_only": True,
         "anchors": anchors,

@@ -10,17 +10,14 @@ import numpy as np
 import pytest
 import yaml
 
-from wais_ros.core.bags.io import BagWriter, read_messages, topics_of
-from wais_ros.core.bags.kit import RosbagsKit
+from tests.uwb.labyrinth import DATA, write_labyrinth
+from wais_ros.core.bags.io import read_messages, topics_of
 from wais_ros.core.errors import WaisError
-from wais_ros.core.messages import odometry_from_msg, odometry_msg
-from wais_ros.core.uwb import UWB_RANGE, uwb_range_msg
+from wais_ros.core.messages import odometry_from_msg
 from wais_ros.tools.evaluation.trajectory import trajectory_errors
 from wais_ros.tools.evaluation.uwb import uwb_truth
-from wais_ros.tools.ingest_librsf import ingest_librsf, read_librsf
+from wais_ros.tools.ingest_librsf import ingest_librsf
 from wais_ros.tools.pipeline import run_pipeline
-
-DATA = Path(__file__).parent / "data" / "librsf-labyrinth" / "Indoor_UWB_Input.txt"
 
 
 @pytest.fixture(scope="module")
@@ -62,16 +59,8 @@ def test_ranges_and_odometry_track_the_robot_in_the_anchors_frame(labyrinth):
 
 def test_ranges_alone_track_the_robot_with_a_random_walk_between_keyframes(tmp_path):
     """No odometry: the ranges and truth alone, keyframes every 0.25 s of range stamps."""
-    _, ranges, truth = read_librsf(DATA)
-    kit, bag = RosbagsKit(), tmp_path / "ranges-only"
-    with BagWriter(bag) as writer:
-        for g in truth:
-            writer.write("/ground_truth", "nav_msgs/msg/Odometry", g.stamp_ns, odometry_msg(kit, g))
-        for r in ranges:
-            writer.write("/uwb/range", UWB_RANGE, r.stamp_ns, uwb_range_msg(kit, r))
-    anchors = sorted(
-        {f"{r.anchor_id}={r.anchor_position[0]:g},{r.anchor_position[1]:g},0" for r in ranges}
-    )
+    bag = tmp_path / "ranges-only"
+    anchors, truth = write_labyrinth(bag, wheels=False)
     graph = {
         "anchors": anchors,
         "keyframe_interval": 0.25,

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.faults import counts_after_source_ends
 from tests.uwb.test_dwm1001 import LINE, _read_until, pty_port  # noqa: F401 (a fixture)
 from uwb_node.backend import UwbBackEnd
 from uwb_node.config import UwbConfig
@@ -204,7 +205,6 @@ def test_the_node_exits_1_when_its_serial_port_goes_away():
 
 @pytest.mark.ros
 def test_messages_the_middleware_refuses_are_counted_not_the_sources_death(monkeypatch):
-    import rclpy
     from rclpy._rclpy_pybind11 import RCLError
     from rclpy.publisher import Publisher
 
@@ -217,17 +217,7 @@ def test_messages_the_middleware_refuses_are_counted_not_the_sources_death(monke
 
     monkeypatch.setattr(Publisher, "publish", refuse)
     args = ["-p", "source:=log", "-p", f"path:={log_path('1')}", "-p", "rate:=0"]  # int: a float
-    rclpy.init(args=["uwb", "--ros-args", *args])
-    node = UwbNode()
-    try:
-        deadline = time.monotonic() + 60
-        while node._thread._thread.is_alive() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        counts = node._snapshot()
-    finally:
-        node.close()
-        node.destroy_node()
-        rclpy.shutdown()
+    counts = counts_after_source_ends(UwbNode, ["uwb", "--ros-args", *args], timeout_s=60)
     assert counts["range"] > 100
     assert counts["dropped/publish_failed"] == counts["range"] + counts["cir"]
 
