@@ -70,6 +70,11 @@ setup(
         ("share/wais_ros/hook", ["resource/lib_path.dsv"]),
         ("share/wais_ros/config", glob("config/*.yaml") + glob("config/*.rviz")),
         ("share/wais_ros/config/scenarios", glob("config/scenarios/*.yaml")),
+        ("share/wais_ros/config/datasets/mutrack", glob("config/datasets/mutrack/*.yaml")),
+        (
+            "share/wais_ros/config/datasets/mutrack/compensation",
+            glob("config/datasets/mutrack/compensation/*.npy"),
+        ),
         ("share/wais_ros/launch", glob("launch/*.launch.py")),
     ],
 )

@@ -17,6 +17,7 @@ import tempfile
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -24,6 +25,7 @@ from processing_node.config import ProcessingConfig
 from processing_node.estimator import BearingEstimator
 from wais_ros.core.bags.io import read_messages
 from wais_ros.core.config import load_config, read_params_file
+from wais_ros.core.measurements import AccessPointEstimate, BearingMeasurement, CsiFrame
 from wais_ros.core.messages import aps_from_map, frame_from_wifi, odometry_from_msg
 from wais_ros.core.trajectory import PoseTrajectory
 from wais_ros.tools.cli.calibrate import calibrate_recording
@@ -44,12 +46,12 @@ TARGET_PACKETS_PER_S = 20_000.0
 
 @dataclass
 class Recording:
-    frames: list
+    frames: list[CsiFrame]
     truth: PoseTrajectory
-    aps: list
+    aps: list[AccessPointEstimate]
     radio_pose: list[float]
     config: ProcessingConfig
-    frame_stamps: dict
+    frame_stamps: dict[bytes, np.ndarray]
 
 
 def _load(bag: Path) -> Recording:
@@ -62,7 +64,7 @@ def _load(bag: Path) -> Recording:
         else:
             aps.update({ap.txmac: ap for ap in aps_from_map(m.msg)})
     params = bag / "params.yaml"
-    stamps: dict = {}
+    stamps: dict[bytes, list[int]] = {}
     for f in frames:
         stamps.setdefault(f.txmac, []).append(f.stamp_ns)
     return Recording(
@@ -75,17 +77,19 @@ def _load(bag: Path) -> Recording:
     )
 
 
-def _estimate(config: ProcessingConfig, frames: list) -> tuple[list, float]:
+def _estimate(
+    config: ProcessingConfig, frames: list[CsiFrame]
+) -> tuple[list[BearingMeasurement], float]:
     """Bearings and the CPU seconds they took (frames fed in chunks, as ``add_batch``)."""
     estimator = BearingEstimator(config)
     start = time.process_time()
-    bearings = []
+    bearings: list[BearingMeasurement] = []
     for k in range(0, len(frames), CHUNK):
         bearings += estimator.add_batch(frames[k : k + CHUNK])
     return bearings, time.process_time() - start
 
 
-def _figures(rec: Recording, config: ProcessingConfig, frames: list) -> dict:
+def _figures(rec: Recording, config: ProcessingConfig, frames: list[CsiFrame]) -> dict[str, Any]:
     bearings, cpu = _estimate(config, frames)
     stamps = {m: s[s <= frames[-1].stamp_ns] for m, s in rec.frame_stamps.items()}
     fig = bearing_figures(bearings, rec.truth, rec.aps, rec.radio_pose, stamps, config.hop_s)
@@ -114,7 +118,7 @@ def main() -> int:
         cal_config = load_config(ProcessingConfig, cal / "params.yaml", "processing_node")
         cal_pose = read_params_file(cal / "params.yaml", "wifi_graph_node")["radio_pose"]
         start = time.process_time()
-        report = calibrate_recording(cal, cal_config, cal_pose, folder / "comp", log=lambda _: 0)
+        report = calibrate_recording(cal, cal_config, cal_pose, folder / "comp", log=lambda _: None)
         cal_cpu = time.process_time() - start
         office = _load(folder / "office")
         ideal = _load(folder / "office-calibrated")

@@ -20,17 +20,19 @@ import resource
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from wais_ros.core.bags.io import read_messages
 from wais_ros.core.config import load_config, read_params_file
 from wais_ros.core.geometry import azimuth_in_frame, pose_from_xyzrpy, pose_matrix
-from wais_ros.core.measurements import BearingMeasurement
+from wais_ros.core.measurements import AccessPointEstimate, BearingMeasurement, OdometrySample
 from wais_ros.core.messages import aps_from_map, odometry_from_msg
 from wais_ros.core.trajectory import PoseTrajectory
-from wais_ros.core.uwb import range_from_msg
+from wais_ros.core.uwb import UwbRangeMeasurement, range_from_msg
 from wais_ros.tools.evaluation.trajectory import ap_errors, associate, trajectory_errors
 from wifi_graph_node.ap_map import save_ap_map
 from wifi_graph_node.batch import batch_optimum
@@ -40,18 +42,25 @@ from wifi_graph_node.graph import WifiGraph
 BEARING_PERIOD_NS = 500_000_000
 BEARING_LATENCY_NS = 400_000_000  # a window's centre stamp arrives this much later
 
+#: a figure's row: its name, value, target and "ok" / "MISSED" / "reported"
+Row = tuple[str, float | None, str, str]
+#: a run of evaluate_uwb: its label, the bearings, the ranges and the config's overrides
+Variant = tuple[str, list[BearingMeasurement], Sequence[UwbRangeMeasurement], dict[str, Any]]
+
 
 @dataclasses.dataclass
 class Recording:
-    odom: list
-    truth: list
-    aps: list
+    odom: list[OdometrySample]
+    truth: list[OdometrySample]
+    aps: list[AccessPointEstimate]
     config: GraphConfig
     duration_s: float
 
 
 def load(path: Path) -> Recording:
-    odom, truth, aps = [], [], None
+    odom: list[OdometrySample] = []
+    truth: list[OdometrySample] = []
+    aps: list[AccessPointEstimate] | None = None
     for m in read_messages(path, ["/odom", "/ground_truth", "/ground_truth/access_points"]):
         if m.topic == "/odom":
             odom.append(odometry_from_msg(m.msg))
@@ -61,10 +70,13 @@ def load(path: Path) -> Recording:
             aps = aps_from_map(m.msg)
     config = load_config(GraphConfig, path / "params.yaml", "wifi_graph_node")
     config = dataclasses.replace(config, batch_history=True)  # for the batch optimum
-    return Recording(odom, truth, aps, config, (odom[-1].stamp_ns - odom[0].stamp_ns) / 1e9)
+    duration_s = (odom[-1].stamp_ns - odom[0].stamp_ns) / 1e9
+    return Recording(odom, truth, aps or [], config, duration_s)
 
 
-def truth_bearings(rec: Recording, sigma_deg: float, outliers: float, seed: int = 0):
+def truth_bearings(
+    rec: Recording, sigma_deg: float, outliers: float, seed: int = 0
+) -> list[BearingMeasurement]:
     """Each AP's azimuth in the radio frame from the true pose, every 0.5 s, noisy."""
     rng = np.random.default_rng(seed)
     radio = pose_from_xyzrpy(rec.config.radio_pose)
@@ -98,7 +110,12 @@ def _rss_mb() -> float:
         return int(f.read().split()[1]) * resource.getpagesize() / 1e6
 
 
-def run(rec: Recording, bearings, config: GraphConfig, ranges=()):
+def run(
+    rec: Recording,
+    bearings: list[BearingMeasurement],
+    config: GraphConfig,
+    ranges: Sequence[UwbRangeMeasurement] = (),
+) -> tuple[WifiGraph, list[OdometrySample], float]:
     """Feed the graph as a live system would (bearings, then UWB ranges, each arriving
     ``BEARING_LATENCY_NS`` after its stamp); returns (graph, real-time, memory MB/s)."""
     graph = WifiGraph(config)
@@ -108,7 +125,7 @@ def run(rec: Recording, bearings, config: GraphConfig, ranges=()):
     )
     realtime, k = [], 0
     quarter = len(rec.odom) // 4
-    rss_at = None
+    rss_at, t_at = 0.0, 0  # at the first quarter
     for n, o in enumerate(rec.odom):
         while k < len(events) and events[k][0] <= o.stamp_ns:
             _, kind, i = events[k]
@@ -126,12 +143,14 @@ def run(rec: Recording, bearings, config: GraphConfig, ranges=()):
     return graph, realtime, growth
 
 
-def _row(name: str, value: float, target: str, ok: bool | None) -> tuple:
+def _row(name: str, value: float | None, target: str, ok: bool | np.bool_ | None) -> Row:
     """``ok`` None: reported, not a target (the corridor, honestly, whatever it is)."""
     return (name, value, target, "reported" if ok is None else "ok" if ok else "MISSED")
 
 
-def evaluate(name: str, rec: Recording, bearings, hard: bool) -> list[tuple]:
+def evaluate(
+    name: str, rec: Recording, bearings: list[BearingMeasurement], hard: bool
+) -> list[Row]:
     start = time.perf_counter()
     graph, realtime, growth = run(rec, bearings, rec.config)
     wall = time.perf_counter() - start
@@ -141,6 +160,7 @@ def evaluate(name: str, rec: Recording, bearings, hard: bool) -> list[tuple]:
     batch = batch_optimum(graph)
     best = trajectory_errors(batch.path, rec.truth)
     aps = ap_errors(graph.access_points(), rec.aps)
+    ap_median = aps["ap_error_median_m"]
     updates = np.array(graph.update_times_s) * 1e3
     thirds = [float(np.median(u)) for u in np.array_split(updates, 3)]
     print(f"\n{name}: {rec.duration_s:.0f} s, {len(rec.odom)} odometry, {len(bearings)} bearings")
@@ -176,7 +196,7 @@ def evaluate(name: str, rec: Recording, bearings, hard: bool) -> list[tuple]:
             "<= 2",
             ours["orientation_median_deg"] <= 2,
         ),
-        ("AP error median (m)", aps["ap_error_median_m"], "<= 1", aps["ap_error_median_m"] <= 1),
+        ("AP error median (m)", ap_median, "<= 1", ap_median is not None and ap_median <= 1),
     ]
     rows = [_row(f"{name}: {f}", v, t, ok if hard else None) for f, v, t, ok in figures]
     if hard:
@@ -200,7 +220,9 @@ def evaluate(name: str, rec: Recording, bearings, hard: bool) -> list[tuple]:
     return rows
 
 
-def ap_start_far_off(rec: Recording, bearings, offset_m: float, tmp: Path) -> tuple:
+def ap_start_far_off(
+    rec: Recording, bearings: list[BearingMeasurement], offset_m: float, tmp: Path
+) -> Row:
     """Every AP starts ``offset_m`` off (a map with sigma 10 m); error after the run."""
     moved = [
         dataclasses.replace(
@@ -220,11 +242,14 @@ def ap_start_far_off(rec: Recording, bearings, offset_m: float, tmp: Path) -> tu
         graph.add_odometry(o)
     error = ap_errors(graph.access_points(), rec.aps)["ap_error_median_m"]
     return _row(
-        f"office: APs started {offset_m:.0f} m off -> AP error (m)", error, "<= 1", error <= 1
+        f"office: APs started {offset_m:.0f} m off -> AP error (m)",
+        error,
+        "<= 1",
+        error is not None and error <= 1,
     )
 
 
-def similarity_scale(estimate: list, truth: list) -> float:
+def similarity_scale(estimate: list[OdometrySample], truth: list[OdometrySample]) -> float:
     """The scale of the least-squares similarity (Umeyama, planar) taking the path onto the
     truth: below 1, the path is that much too long."""
     est, ref = associate(PoseTrajectory.from_samples(estimate), PoseTrajectory.from_samples(truth))
@@ -235,7 +260,9 @@ def similarity_scale(estimate: list, truth: list) -> float:
     return float(np.trace(np.diag(singular) @ sign) / (a**2).sum())
 
 
-def evaluate_uwb(name: str, path: Path, rec: Recording, bearings) -> list[tuple]:
+def evaluate_uwb(
+    name: str, path: Path, rec: Recording, bearings: list[BearingMeasurement]
+) -> list[Row]:
     """Wi-Fi alone, UWB alone and both (each with odometry), with and without the range
     scale state: ATE median, similarity scale, update median against Wi-Fi alone."""
     ranges = [range_from_msg(m.msg) for m in read_messages(path, ["/uwb/range"])]
@@ -247,7 +274,7 @@ def evaluate_uwb(name: str, path: Path, rec: Recording, bearings) -> list[tuple]
             rec.config, anchors=list(uwb["anchors"]), tag_pose=list(uwb["tag_pose"])
         ),
     )
-    variants = (
+    variants: tuple[Variant, ...] = (
         ("Wi-Fi", bearings, (), {"use_uwb": False}),
         ("UWB", [], ranges, {}),
         ("Wi-Fi + UWB", bearings, ranges, {}),

@@ -84,6 +84,7 @@ def _live_run(bag: Path, params: Path, composed: bool, workdir: Path) -> dict[st
             stdout=subprocess.PIPE,
             text=True,
         )
+        assert replay.stdout is not None  # stdout=PIPE
         for line in replay.stdout:
             if line.startswith("replaying"):  # the nodes are subscribed: publishing starts
                 fed_from_s = time.monotonic() - started

@@ -31,6 +31,8 @@ def main() -> int:
         summary = read_summary(out)
     finally:
         shutil.rmtree(out.parent, ignore_errors=True)
+    if summary is None:
+        raise RuntimeError(f"wais run wrote no summary into {out}")
     speedup = summary.speedup
     print(f"{'figure':<44}{'measured':>12}{'target':>12}")
     print(f"{'recording duration (s)':<44}{summary.recording_s:>12.0f}{'':>12}")

@@ -50,7 +50,9 @@ def main() -> int:
         cirs = [r for r in records if isinstance(r, LogCir)]
         every += [c.cir for c in cirs]
         ours = [analyse_cir(c.cir, DW1000_SAMPLE_PERIOD_S) for c in cirs]
-        pairs = zip(ours, cirs, strict=True)
+        pairs = [(p, c) for p, c in zip(ours, cirs, strict=True) if p is not None]
+        if len(pairs) < len(cirs):
+            raise RuntimeError(f"{log}: {len(cirs) - len(pairs)} CIRs without a first path")
         hlp = float(np.median([abs(p.first_path_index - c.first_path_index) for p, c in pairs]))
         ranges = [r.range_m for r in records if isinstance(r, LogRange)]
         error = float(np.median(ranges)) - _distance(log)

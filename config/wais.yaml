@@ -45,7 +45,7 @@ processing_node:
     rssi_threshold: -65.0
     # bearing algorithm: pcab, fft, music, spotfi or ula_tof
     algo: "pcab"
-    # folder of WiROS {rx_id}-{chan}.npy phase compensation
+    # folder of WiROS {rx_id}-{chan}.npy phase compensation (relative in a params file: to that file's folder)
     compensation_dir: ""
     # 'bcm4366c0' applies that chip's empirical corrections
     chip_quirks: "none"
@@ -167,7 +167,7 @@ wifi_graph_node:
     batch_history: false
     # YAML AP map loaded at start (if it exists) and written on shutdown; empty = none
     ap_map_file: ""
-    # loaded APs get a prior of their saved covariance times this
+    # loaded APs get a prior of their saved covariance times this (a height the map did not observe: ap_height_sigma's)
     ap_map_prior_scale: 4.0
     # fuse UWB ranges (uwb_range_topic) beside the bearings; nothing changes without any
     use_uwb: true
@@ -193,7 +193,7 @@ wifi_graph_node:
     uwb_bias_walk: 0.005
     # seconds one bias (and scale) variable serves the ranges before the next continues its random walk
     uwb_bias_period: 5.0
-    # estimate a range scale error beside the bias (a fast ranging clock reads every range some percent long; Plaza's 7%); needs uwb_bias common or per_anchor
+    # estimate a range scale error beside the bias (a fast ranging clock reads every range some percent long; Plaza's 7%) once the fused ranges spread 3 m (std), against the surveyed anchors or, with mapped ones, the odometry's length; needs uwb_bias common or per_anchor
     uwb_range_scale: false
     # std of the prior of the range scale error (0.1 = 10%)
     uwb_scale_sigma: 0.1
@@ -313,6 +313,8 @@ uwb_node:
     track_link_sigma_m: 0.03
     # tracker: random walk of each per-link offset, m per sqrt(s)
     track_link_walk: 0.002
+    # tracker: > 0 = also a fixed-lag RTS-smoothed track, each state with this to twice this of later ranges behind it, seconds (the real-time track unchanged); 0 = none
+    track_smooth_lag_s: 0.0
     # walls: map walls from the ranges' reflections
     walls_enabled: true
     # walls: angle bin of the voting, degrees
@@ -335,6 +337,8 @@ uwb_node:
     walls_update_period_s: 2.0
     # topic the tracked tag is published on (Odometry)
     pose_topic: "uwb/pose"
+    # topic the fixed-lag smoothed tag is published on (Odometry; track_smooth_lag_s > 0)
+    pose_smoothed_topic: "uwb/pose_smoothed"
     # topic the mapped walls are published on (latched)
     walls_topic: "uwb/walls"
     # frame of the anchors, the tracked tag and the walls

@@ -260,7 +260,7 @@ class BagSource:
     def _frames(self) -> Iterator[tuple[int, CsiFrame]]:
         from wais_ros.core.bags.io import read_messages
 
-        for message in read_messages(self.config.path, self.topics):
+        for message in read_messages(self.config.path, self.topics, self.ingest.counters):
             try:
                 frame = frame_from_wifi(message.msg)
             except ValueError:

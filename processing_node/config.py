@@ -25,7 +25,12 @@ class ProcessingConfig(ReportingConfig):
     )
     rssi_threshold: float = param(-65.0, "dBm; frames weaker than this are not used")
     algo: str = param("pcab", "bearing algorithm: pcab, fft, music, spotfi or ula_tof")
-    compensation_dir: str = param("", "folder of WiROS {rx_id}-{chan}.npy phase compensation")
+    compensation_dir: str = param(
+        "",
+        "folder of WiROS {rx_id}-{chan}.npy phase compensation (relative in a params file: to "
+        "that file's folder)",
+        file_relative=True,
+    )
     chip_quirks: str = param("none", "'bcm4366c0' applies that chip's empirical corrections")
     csi_topic: str = param(topics.CSI, "topic of the incoming CSI")
     bearing_topic: str = param(topics.BEARING, "topic the bearings are published on")

@@ -2,6 +2,18 @@
 
 import numpy as np
 
+#: the joint angle-delay estimators (spotfi, ula_tof): eigenvalues at least this share of the
+#: largest count as signal paths, at most MAX_PATHS of them
+SIGNAL_SHARE = 0.03
+MAX_PATHS = 6
+
+
+def signal_paths(values: np.ndarray, share: float = SIGNAL_SHARE, most: int = MAX_PATHS) -> int:
+    """How many of a subspace's eigenvalues (in any order) belong to the signal: those at least
+    ``share`` of the largest, 1 .. ``most`` of them (one path always; more than the array can
+    separate never)."""
+    return int(np.clip(np.sum(values >= share * values.max()), 1, most))
+
 
 def packet_covariances(csi: np.ndarray) -> np.ndarray:
     """Spatial covariance ``sum_(sub, tx) x x^H`` of each packet, scaled to unit trace.

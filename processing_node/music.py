@@ -10,17 +10,12 @@ import numpy as np
 
 from processing_node.algorithm import Arrival, BearingAlgorithm
 from processing_node.band import Band
-from processing_node.csi_math import packet_covariances
+from processing_node.csi_math import packet_covariances, signal_paths
 from processing_node.pcab import SteeringTable
 from processing_node.search import BearingSearch
 
-#: eigenvalues at least this share of the largest count as signal paths
+#: eigenvalues at least this share of the largest count as signal paths (at most n_rx - 1)
 SIGNAL_SHARE = 0.05
-
-
-def signal_paths(values: np.ndarray, n_rx: int) -> int:
-    """How many eigenvalues (ascending) belong to the signal subspace, 1 .. n_rx - 1."""
-    return int(np.clip(np.sum(values >= SIGNAL_SHARE * values[-1]), 1, n_rx - 1))
 
 
 class Music(BearingAlgorithm):
@@ -39,7 +34,7 @@ class Music(BearingAlgorithm):
     def bearing(self, features: list[np.ndarray], band: Band) -> Arrival:
         cov = np.sum(features, axis=0)
         values, vectors = np.linalg.eigh(cov)
-        noise = vectors[:, : self.n_rx - signal_paths(values, self.n_rx)]
+        noise = vectors[:, : self.n_rx - signal_paths(values, SIGNAL_SHARE, self.n_rx - 1)]
         freq = band.centre_hz
 
         def pseudo_spectrum(a: np.ndarray) -> np.ndarray:

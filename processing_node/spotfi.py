@@ -16,7 +16,12 @@ import numpy as np
 
 from processing_node.algorithm import Arrival, BearingAlgorithm
 from processing_node.band import Band
-from processing_node.csi_math import packet_covariance, principal_vector, remove_common_delay
+from processing_node.csi_math import (
+    packet_covariance,
+    principal_vector,
+    remove_common_delay,
+    signal_paths,
+)
 from processing_node.search import BearingSearch
 from wais_ros.core.array_geometry import steering_vector
 from wais_ros.core.subcarriers import SUBCARRIER_SPACING_HZ
@@ -28,9 +33,6 @@ TAU_RANGE_S = (-100e-9, 300e-9)
 TAU_STEP_S = 4e-9
 #: pseudo-spectrum peaks kept per packet
 PEAKS_PER_PACKET = 4
-#: eigenvalues at least this share of the largest count as signal paths
-SIGNAL_SHARE = 0.03
-MAX_PATHS = 6
 #: clustering scale: peaks closer than this (angle radians ~ delay / TAU_SCALE) join
 CLUSTER_DISTANCE = 0.25
 TAU_SCALE_S = 50e-9
@@ -95,7 +97,7 @@ class SpotFi(BearingAlgorithm):
         smoothed = rows.transpose(1, 0, 3, 2).reshape(n_rx * N_SMOOTH, groups * n_tx)
         u, s, _ = np.linalg.svd(smoothed, full_matrices=False)
         power = s**2
-        k = int(np.clip(np.sum(power >= SIGNAL_SHARE * power[0]), 1, MAX_PATHS))
+        k = signal_paths(power)
         signal = u[:, :k].reshape(n_rx, N_SMOOTH, k)
         angle, delay = self._grids(band.centre_hz, step)
         # |E_s^H (a_theta (x) w_tau)|^2 = sum_k |a_theta^H S_k w_tau|^2 (Kronecker structure)

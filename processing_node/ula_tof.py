@@ -19,7 +19,12 @@ import numpy as np
 
 from processing_node.algorithm import Arrival, BearingAlgorithm
 from processing_node.band import Band
-from processing_node.csi_math import packet_covariance, principal_vector, remove_common_delay
+from processing_node.csi_math import (
+    packet_covariance,
+    principal_vector,
+    remove_common_delay,
+    signal_paths,
+)
 from processing_node.search import BearingSearch
 from wais_ros.core.array_geometry import is_linear, steering_vector
 from wais_ros.core.errors import ConfigError
@@ -31,9 +36,6 @@ MAX_SMOOTH = 28
 #: searched delays relative to the sanitised mean delay, seconds
 TAU_RANGE_S = (-150e-9, 250e-9)
 TAU_STEP_S = 2e-9
-#: eigenvalues at least this share of the largest count as signal paths
-SIGNAL_SHARE = 0.03
-MAX_PATHS = 6
 #: relative spread of the antenna spacings accepted as uniform
 SPACING_TOLERANCE = 0.02
 
@@ -142,7 +144,7 @@ class UlaTof(BearingAlgorithm):
         cov = np.sum([c for c, _ in features], axis=0)
         n_smooth = cov.shape[0] // (self.positions.shape[0] - 1)
         values, vectors = np.linalg.eigh(cov)
-        k = int(np.clip(np.sum(values >= SIGNAL_SHARE * values[-1]), 1, MAX_PATHS))
+        k = signal_paths(values)
         signal = vectors[:, ::-1][:, :k].reshape(self.positions.shape[0] - 1, n_smooth, k)
         freq = band.centre_hz
         index, tau = self._strongest(cov, self._spectrum(signal, self.search.coarse, freq), freq, k)

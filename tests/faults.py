@@ -54,14 +54,19 @@ def write_odom(path: Path, n: int = 50, **kwargs) -> None:
             writer.write("/odom", ODOM, stamp, odometry_msg(kit, sample))
 
 
-def trajectory_bag(path: Path, topic: str, n: int = 100, t0: int = 0, quaternion=None) -> Path:
-    """Poses on ``topic`` from pose ``t0``; the middle one with ``quaternion`` if given."""
+def trajectory_bag(
+    path: Path, topic: str, n: int = 100, t0: int = 0, position=None, quaternion=None
+) -> Path:
+    """Poses on ``topic`` from pose ``t0``; the middle one with ``position`` and ``quaternion``
+    if given."""
     kit = RosbagsKit()
     with BagWriter(path) as writer:
         for i in range(n):
             stamp, sample = odom(t0 + i)
-            if quaternion is not None and i == n // 2:
-                sample = OdometrySample(stamp, sample.position, np.asarray(quaternion, float))
+            if i == n // 2:
+                xyz = sample.position if position is None else np.asarray(position, float)
+                q = sample.orientation if quaternion is None else np.asarray(quaternion, float)
+                sample = OdometrySample(stamp, xyz, q)
             writer.write(topic, ODOM, stamp, odometry_msg(kit, sample))
     return path
 

@@ -5,9 +5,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rosbags.highlevel import AnyReader
 from rosbags.rosbag1 import Reader as Ros1Reader
 from rosbags.rosbag1 import Writer as Ros1Writer
+from rosbags.typesys.store import Typestore
 
 from tests.samples import rf_msgs_samples
 from wais_ros.core.bags.io import BagWriter, read_messages, topics_of
@@ -98,7 +98,8 @@ def test_a_bug_under_the_reader_is_not_turned_into_a_user_error(tmp_path: Path, 
     def broken(self, rawdata, typename):
         raise TypeError("a bug")
 
-    monkeypatch.setattr(AnyReader, "deserialize", broken)
+    # the reader decodes with the typestore's own deserialiser (a damaged message is a drop)
+    monkeypatch.setattr(Typestore, "deserialize_cdr", broken)
     with pytest.raises(TypeError, match="a bug"):
         list(read_messages(bag))
 

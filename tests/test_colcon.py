@@ -77,7 +77,9 @@ skip = ("license_files", "provides_extras")  # colcon skips them too
 unreadable = [k for k, v in vars(d.metadata).items() if k not in skip and not readable(v)]
 requires = d.metadata.install_requires
 scripts = d.entry_points["console_scripts"]
-print(repr(dict(unreadable=unreadable, requires=requires, scripts=scripts, packages=d.packages)))
+data = d.data_files
+print(repr(dict(unreadable=unreadable, requires=requires, scripts=scripts, packages=d.packages,
+                data_files=data)))
 pkg_info = io.StringIO()
 d.metadata.write_pkg_file(pkg_info)
 print(pkg_info.getvalue())
@@ -104,6 +106,19 @@ def test_setup_gives_colcon_literals_and_pip_the_metadata():
     assert "\nRequires-Python: >=3.11\n" in pkg_info
     assert "\nLicense: MIT\n" in pkg_info
     assert "\nRequires-Dist: gtsam==4.3.0\n" in pkg_info
+
+
+def test_setup_installs_every_file_of_config():
+    """Params, RViz, scenario and dataset configs with their compensation files, in the same
+    folders under share/wais_ros (a dataset config names its files relative to itself)."""
+    installed = {
+        f"{folder}/{Path(file).name}"
+        for folder, files in setup_config()[0]["data_files"]
+        for file in files
+    }
+    shipped = (ROOT / "config").rglob("*")
+    wanted = {f"share/wais_ros/{p.relative_to(ROOT)}" for p in shipped if p.is_file()}
+    assert wanted - installed == set()
 
 
 def test_package_xml_names_every_runtime_dependency():
@@ -270,6 +285,33 @@ def test_wais_is_on_path(workspace):
     where, usage = result.stdout.split("\n", 1)
     assert where == str(ws / "install" / "wais_ros" / "lib" / "wais_ros" / "wais")
     assert re.search(r"\blaunch\b", usage)
+
+
+@pytest.mark.ros
+def test_an_installed_dataset_config_finds_its_compensation_files(workspace):
+    """The muTrack config as installed in share/wais_ros, read in the workspace (no clone
+    beside it): its compensation_dir is the installed folder beside the file, and loads."""
+    ws, env = workspace
+    share = ws / "install" / "wais_ros" / "share" / "wais_ros" / "config" / "datasets" / "mutrack"
+    code = (
+        "from processing_node.compensation import load_compensation_dir\n"
+        "from processing_node.config import ProcessingConfig\n"
+        "from wais_ros.core.config import load_config\n"
+        f"c = load_config(ProcessingConfig, {str(share / 'AP2.yaml')!r}, 'processing_node')\n"
+        "print(c.compensation_dir, sorted(load_compensation_dir(c.compensation_dir, 3)))"
+    )
+    result = subprocess.run(
+        _sourced(ws, "python", "-c", code),
+        cwd=ws,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 0, result.stderr
+    folder, loaded = result.stdout.strip().split(" ", 1)
+    assert folder == str(share / "compensation")
+    assert loaded == "[('mutrack-AP2', 6), ('mutrack-AP3', 6), ('mutrack-AP5', 6)]"
 
 
 def _node_scripts(pid: int) -> list[str]:

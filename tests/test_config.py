@@ -1,5 +1,6 @@
 """Parameters: one declaration serves the nodes, the params files and the offline tools."""
 
+import re
 from pathlib import Path
 
 import pytest
@@ -8,7 +9,13 @@ import yaml
 from csi_node.config import CsiConfig
 from processing_node.config import ProcessingConfig
 from uwb_node.config import UwbConfig
-from wais_ros.core.config import config_from_mapping, load_config, parameter_specs, read_params_file
+from wais_ros.core.config import (
+    config_from_mapping,
+    load_config,
+    parameter_specs,
+    paths_beside_files,
+    read_params_file,
+)
 from wais_ros.core.errors import ConfigError
 from wifi_graph_node.config import GraphConfig
 
@@ -90,10 +97,13 @@ def test_wildcard_section_and_node_section_merge(tmp_path):
         ({"rx_position": "0,0"}, "parameter 'rx_position' must be a list"),
         ({"rx_position": [0, "a"]}, "parameter 'rx_position' must be a list of numbers"),
         ({"no_such": 1}, "unknown parameter(s) for ProcessingConfig: no_such"),
+        # the distance section names are checked with: a swap of neighbours is one edit
+        ({"alog": "fft"}, "unknown parameter(s) for ProcessingConfig: alog (did you mean algo?)"),
+        ({"rssi_thershold": -70}, "rssi_thershold (did you mean rssi_threshold?)"),
     ],
 )
 def test_bad_values_name_the_parameter(values, message):
-    with pytest.raises(ConfigError, match=message.replace("(", r"\(").replace(")", r"\)")):
+    with pytest.raises(ConfigError, match=re.escape(message)):
         config_from_mapping(ProcessingConfig, values)
 
 
@@ -156,11 +166,25 @@ def test_sections_for_the_suite_wildcards_and_other_nodes_are_accepted(tmp_path,
     assert read_params_file(path, "wifi_graph_node") == expected
 
 
-@pytest.mark.ros
-def test_wais_run_and_a_live_node_refuse_a_misspelled_section_alike(tmp_path, capsys):
+def _refused_at_start(node: str, params: Path) -> str:
+    """What a live node says on stderr when it refuses its params file (from ``/``, so that
+    nothing is found relative to the working folder); it must exit 2 without a traceback."""
     import subprocess
     import sys
 
+    proc = subprocess.run(
+        [str(Path(sys.executable).parent / node), "--ros-args", "--params-file", str(params)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd="/",
+    )
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    return proc.stderr
+
+
+@pytest.mark.ros
+def test_wais_run_and_a_live_node_refuse_a_misspelled_section_alike(tmp_path, capsys):
     from wais_ros.tools.cli.main import main
 
     path = _params_with_section(tmp_path, "wifi_graph_nod")
@@ -168,13 +192,50 @@ def test_wais_run_and_a_live_node_refuse_a_misspelled_section_alike(tmp_path, ca
     assert main(["run", str(bag), "--params", str(path), "--out", str(tmp_path / "o")]) == 2
     said = capsys.readouterr().err.strip()
     assert "did you mean wifi_graph_node?" in said and len(said.splitlines()) == 1
-    node = Path(sys.executable).parent / "wifi_graph_node"
-    proc = subprocess.run(
-        [str(node), "--ros-args", "--params-file", str(path)],
-        capture_output=True,
-        text=True,
-        timeout=60,
+    stderr = _refused_at_start("wifi_graph_node", path)
+    assert "section 'wifi_graph_nod' is for no node of the suite" in stderr
+    assert "did you mean wifi_graph_node?" in stderr
+
+
+def _processing_params(path: Path, compensation_dir: str) -> Path:
+    doc = {"processing_node": {"ros__parameters": {"compensation_dir": compensation_dir}}}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def test_a_relative_compensation_dir_is_taken_from_the_params_files_folder(tmp_path):
+    """A dataset config travels with its compensation files (a clone, or share/wais_ros): the
+    folder it names is found wherever the tool runs; absolute and empty stay as they are."""
+    path = _processing_params(tmp_path / "configs" / "ap.yaml", "comp")
+    assert load_config(ProcessingConfig, path, "processing_node").compensation_dir == str(
+        tmp_path / "configs" / "comp"
     )
-    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
-    assert "section 'wifi_graph_nod' is for no node of the suite" in proc.stderr
-    assert "did you mean wifi_graph_node?" in proc.stderr
+    for given in ("/abs/comp", ""):
+        path = _processing_params(tmp_path / "other.yaml", given)
+        assert load_config(ProcessingConfig, path, "processing_node").compensation_dir == given
+    # parameters without the flag are left as the file gives them
+    csi = tmp_path / "csi.yaml"
+    csi.write_text(yaml.safe_dump({"csi_node": {"ros__parameters": {"path": "cap.pcap"}}}))
+    assert load_config(CsiConfig, csi, "csi_node").path == "cap.pcap"
+
+
+def test_a_live_node_finds_the_files_of_the_params_file_that_sets_them(tmp_path):
+    """As rclpy merges them: the last file that sets the value wins; a value none of the files
+    gives (a ``-p``) stays relative to the working folder."""
+    first = _processing_params(tmp_path / "a" / "p.yaml", "comp")
+    second = _processing_params(tmp_path / "b" / "p.yaml", "comp")
+    files = [first, second]
+    given = {"compensation_dir": "comp"}
+    both = paths_beside_files(ProcessingConfig, files, "processing_node", given)
+    assert both == {"compensation_dir": str(tmp_path / "b" / "comp")}
+    given = {"compensation_dir": "from_p"}
+    assert paths_beside_files(ProcessingConfig, files, "processing_node", given) == {}
+
+
+@pytest.mark.ros
+def test_a_live_node_reads_a_relative_compensation_dir_beside_its_params_file(tmp_path):
+    path = _processing_params(tmp_path / "configs" / "ap.yaml", "missing_comp")
+    missing = tmp_path / "configs" / "missing_comp"
+    stderr = _refused_at_start("processing_node", path)
+    assert f"compensation_dir '{missing}' is not a folder" in stderr

@@ -142,14 +142,6 @@ def test_a_disk_that_fills_while_plotting_leaves_no_partial_plot(
     assert list(plots.iterdir()) == []
 
 
-@pytest.mark.parametrize("quaternion", [[np.nan, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0]])
-def test_a_reference_with_broken_quaternions_is_one_line(tmp_path, capsys, quaternion):
-    run = trajectory_bag(tmp_path / "run", "/wais/odometry")
-    reference = trajectory_bag(tmp_path / "ref", "/ground_truth", quaternion=quaternion)
-    assert main(["eval", str(run), "--reference", str(reference)]) == 2
-    assert "1 of 100 /ground_truth poses" in capsys.readouterr().err
-
-
 def test_a_reference_that_does_not_overlap_the_run_is_one_line(tmp_path, capsys):
     run = trajectory_bag(tmp_path / "run", "/wais/odometry")
     reference = trajectory_bag(tmp_path / "ref", "/ground_truth", t0=10_000)

@@ -12,6 +12,7 @@ from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters
 
 from csi_node.config import CsiConfig
 from processing_node.config import ProcessingConfig
+from tests.node_process import subscriber_node
 from wais_ros.core.config import parameter_specs
 from wifi_graph_node.config import GraphConfig
 
@@ -40,11 +41,8 @@ def _call(node, srv_type, name, request, timeout=20.0, attempts=4):
 
 @pytest.fixture(scope="module")
 def client_node():
-    rclpy.init()
-    node = rclpy.create_node("wais_test_client")
-    yield node
-    node.destroy_node()
-    rclpy.shutdown()
+    with subscriber_node("wais_test_client") as node:
+        yield node
 
 
 @pytest.mark.ros

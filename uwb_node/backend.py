@@ -47,6 +47,8 @@ class BackEndOutput:
 
     poses: list[TagPose] = field(default_factory=list)
     walls: list[MappedWall] | None = None
+    #: the fixed-lag smoothed poses that became ready (``track_smooth_lag_s``), oldest first
+    smoothed: list[TagPose] = field(default_factory=list)
 
 
 class UwbBackEnd:
@@ -112,11 +114,14 @@ class UwbBackEnd:
                 )
             self.counters.drop("untracked_tag")
             return BackEndOutput()
+        held: list[TagPose] = []
         if back_ns := jump_back_ns(measured.stamp_ns, self._latest_ns):
+            held = self.localiser.smoothed(final=True)  # the old track's, before it goes
             self._restart(back_ns)
             self._latest_ns = None
         self._latest_ns = max(measured.stamp_ns, self._latest_ns or measured.stamp_ns)
         out = BackEndOutput(poses=self.localiser.range(measured))
+        out.smoothed = held + self.localiser.smoothed()
         if not self.walls_config.walls_enabled:
             return out
         anchor = np.asarray(measured.anchor_position, dtype=np.float64)
@@ -134,6 +139,10 @@ class UwbBackEnd:
             self._last_walls_ns = measured.stamp_ns
             out.walls = self.mapper.update()
         return out
+
+    def end(self) -> list[TagPose]:
+        """The ranges ended (the source finished, the node stops): every smoothed pose held."""
+        return self.localiser.smoothed(final=True)
 
 
 def pose_sample(pose: TagPose, frame_id: str, child_frame_id: str) -> OdometrySample:

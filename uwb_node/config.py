@@ -40,5 +40,9 @@ class UwbConfig(BackEndConfig, CirConfig, ReportingConfig):
     cir_topic: str = param(topics.UWB_CIR, "topic the CIRs are published on")
     range_topic: str = param(topics.UWB_RANGE, "topic the ranges are published on")
     pose_topic: str = param(topics.UWB_POSE, "topic the tracked tag is published on (Odometry)")
+    pose_smoothed_topic: str = param(
+        topics.UWB_POSE_SMOOTHED,
+        "topic the fixed-lag smoothed tag is published on (Odometry; track_smooth_lag_s > 0)",
+    )
     walls_topic: str = param(topics.UWB_WALLS, "topic the mapped walls are published on (latched)")
     map_frame: str = param("map", "frame of the anchors, the tracked tag and the walls")

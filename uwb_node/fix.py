@@ -73,30 +73,41 @@ def _cholesky_solve(
 ) -> list[list[float]] | None:
     """``A X = B`` for a small symmetric positive-definite ``A`` (k x k, k <= 4; ``B`` k rows)
     by Cholesky in plain floats (numpy's per-call overhead on a 3x3 is ten times the
-    arithmetic); None when a pivot is at most ``tolerance`` times ``A``'s largest diagonal."""
+    arithmetic; each dot product is summed in index order, in loops, not generators, which
+    cost more than a handful of terms); None when a pivot is at most ``tolerance`` times
+    ``A``'s largest diagonal."""
     k = len(A)
     floor = tolerance * max(A[i][i] for i in range(k))
-    L = [[0.0] * k for _ in range(k)]
+    L: list[list[float]] = []  # the factor's rows, row i with i + 1 entries
     for i in range(k):
+        a_i = A[i]
+        row: list[float] = []
         for j in range(i + 1):
-            v = A[i][j] - sum(L[i][m] * L[j][m] for m in range(j))
-            if i == j:
-                if not v > floor:
-                    return None
-                L[i][i] = math.sqrt(v)
+            l_j = row if j == i else L[j]
+            total = 0.0
+            for m in range(j):
+                total += row[m] * l_j[m]
+            v = a_i[j] - total
+            if j < i:
+                row.append(v / l_j[j])
+            elif not v > floor:
+                return None
             else:
-                L[i][j] = v / L[j][j]
-    Y = [row[:] for row in B]  # L Y = B, then L^T X = Y
-    for i in range(k):
-        Y[i] = [
-            (u - sum(L[i][m] * Y[m][n] for m in range(i))) / L[i][i] for n, u in enumerate(Y[i])
-        ]
-    for i in range(k - 1, -1, -1):
-        Y[i] = [
-            (u - sum(L[m][i] * Y[m][n] for m in range(i + 1, k))) / L[i][i]
-            for n, u in enumerate(Y[i])
-        ]
-    return Y
+                row.append(math.sqrt(v))
+        L.append(row)
+    X = [list(b) for b in B]  # L Y = B, then L^T X = Y, in place
+    for n in range(len(B[0])):
+        for i in range(k):
+            total, l_i = 0.0, L[i]
+            for m in range(i):
+                total += l_i[m] * X[m][n]
+            X[i][n] = (X[i][n] - total) / l_i[i]
+        for i in range(k - 1, -1, -1):
+            total = 0.0
+            for m in range(i + 1, k):
+                total += L[m][i] * X[m][n]
+            X[i][n] = (X[i][n] - total) / L[i][i]
+    return X
 
 
 def _initial(rows: list[_Row], dims: int, z: float) -> list[float] | None:
@@ -135,15 +146,18 @@ def _solve(
     mean, sigma = bias_prior if bias_prior is not None else (0.0, math.inf)
     prior_info = 1.0 / sigma**2
 
+    keep = [0, 1, 2][:dims] + ([3] if with_bias else [])  # of x, y, z, bias
+
     def linearise(x: list[float]) -> tuple[float, list[list[float]], list[float], list[float]]:
         """Huber on r / sigma: cost 0.5 s^2 inside, huber s - 0.5 huber^2 beyond; weight
-        min(1, huber / s) / sigma^2 in the normal equations."""
+        min(1, huber / s) / sigma^2 in the normal equations. Written out for x, y, z and the
+        bias (straight-line floats are several times faster than loops over a k x k); the
+        unknowns' entries are then taken (each summed over the ranges in their order)."""
         px, py = x[0], x[1]
         pz = x[2] if dims == 3 else z
         bias = x[dims] if with_bias else 0.0
-        info = [[0.0] * k for _ in range(k)]
-        gradient = [0.0] * k
         residuals, cost = [], 0.0
+        xx = xy = xz = xb = yy = yz = yb = zz = zb = bb = gx = gy = gz = gb = 0.0
         for ax, ay, az, r, s in rows:
             dx, dy, dz = px - ax, py - ay, pz - az
             distance = max(math.sqrt(dx * dx + dy * dy + dz * dz), 1e-9)
@@ -153,16 +167,25 @@ def _solve(
             clipped = min(scaled, huber)
             cost += clipped * (scaled - 0.5 * clipped)
             weight = huber / max(scaled, huber) / (s * s)
-            j = [dx / distance, dy / distance, dz / distance][:dims] + [1.0] * (k - dims)
-            for a in range(k):
-                wa = weight * j[a]
-                gradient[a] += wa * residual
-                row = info[a]
-                for b in range(a, k):
-                    row[b] += wa * j[b]
-        for a in range(k):
-            for b in range(a):
-                info[a][b] = info[b][a]
+            jx, jy, jz = dx / distance, dy / distance, dz / distance
+            wx, wy, wz, wb = weight * jx, weight * jy, weight * jz, weight * 1.0
+            gx += wx * residual
+            gy += wy * residual
+            gz += wz * residual
+            gb += wb * residual
+            xx += wx * jx
+            xy += wx * jy
+            xz += wx * jz
+            xb += wx * 1.0
+            yy += wy * jy
+            yz += wy * jz
+            yb += wy * 1.0
+            zz += wz * jz
+            zb += wz * 1.0
+            bb += wb * 1.0
+        full = [[xx, xy, xz, xb], [xy, yy, yz, yb], [xz, yz, zz, zb], [xb, yb, zb, bb]]
+        info = [[full[a][b] for b in keep] for a in keep]
+        gradient = [(gx, gy, gz, gb)[a] for a in keep]
         if with_bias:
             info[dims][dims] += prior_info
             gradient[dims] += (mean - bias) * prior_info

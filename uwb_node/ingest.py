@@ -22,13 +22,11 @@ from uwb_node.tracker import MODES
 from wais_ros.core.counters import Counters
 from wais_ros.core.errors import ConfigError
 from wais_ros.core.recent import RecentKeys
-from wais_ros.core.uwb import UwbCirSample, UwbRangeMeasurement, parse_anchors
+from wais_ros.core.uwb import MAX_COORDINATE_M, UwbCirSample, UwbRangeMeasurement, parse_anchors
 
 SOURCES = ("serial", "log", "bag")
 #: metres: far beyond any UWB two-way range (a DW1000 link reaches a few hundred metres)
 MAX_RANGE_M = 1000.0
-#: metres from the map origin: an anchor further out is a bad value, not a place
-MAX_COORDINATE_M = 1.0e6
 #: anchor-tag pairs whose latest CIR is kept for their next range (random IDs come without end)
 MAX_PAIRS = 4096
 
@@ -66,6 +64,7 @@ _NON_NEGATIVE = (
     "fix_planar_tolerance_m",
     "track_link_sigma_m",
     "track_link_walk",
+    "track_smooth_lag_s",
 )
 
 
@@ -79,9 +78,9 @@ def check_config(config: UwbConfig) -> None:
         raise ConfigError("port: source 'serial' needs the DWM1001's serial device")
     if config.rate < 0:
         raise ConfigError(f"rate: must be >= 0 (0 = as fast as possible), got {config.rate}")
-    if len(config.tag_pose) != 6:
+    if len(config.tag_pose) != 6 or not all(math.isfinite(v) for v in config.tag_pose):
         raise ConfigError(
-            f"tag_pose: needs 6 values (x, y, z, roll, pitch, yaw), got {config.tag_pose}"
+            f"tag_pose: needs 6 finite values (x, y, z, roll, pitch, yaw), got {config.tag_pose}"
         )
     if config.track_mode not in MODES:
         raise ConfigError(f"track_mode: '{config.track_mode}' is not one of {', '.join(MODES)}")

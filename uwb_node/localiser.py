@@ -9,7 +9,9 @@ estimate (a prior of ``fix_bias_prior_sigma_m``): the ranges' own information on
 taken out, says whether the geometry pins it (inside the anchors) or trades it against the
 range direction (far outside), and only the pinned estimates feed the running one. In
 ``track_mode: range`` every range updates the tracker at its own stamp, each known anchor with
-its own range offset as a state (:attr:`link_offsets`). Plain numpy, no rclpy.
+its own range offset as a state (:attr:`link_offsets`). With ``track_smooth_lag_s`` the
+tracker's states also leave a fixed-lag RTS smoother (:meth:`smoothed`), a second track some
+seconds behind the real-time one, which stays as it is. Plain numpy, no rclpy.
 """
 
 import math
@@ -129,17 +131,33 @@ class UwbLocaliser:
         return fix
 
     def _pose(self, fix: Fix | None) -> TagPose:
-        t, d = self.tracker, self.dims
+        t = self.tracker
+        self.counters.count("pose")
+        return self._tag_pose(int(t.stamp_ns or 0), t.x, t.P, fix)
+
+    def _tag_pose(self, stamp_ns: int, x: np.ndarray, P: np.ndarray, fix: Fix | None) -> TagPose:
+        """The tracker's state layout as a TagPose (3D position and velocity, (6, 6))."""
+        d = self.dims
         position = np.zeros(3)
-        position[:d] = t.position
+        position[:d] = x[:d]
         if d == 2:
             position[2] = self.tag_height
         velocity = np.zeros(3)
-        velocity[:d] = t.velocity
+        velocity[:d] = x[d : 2 * d]
         covariance = np.zeros((6, 6))
-        covariance[self._pose_index] = t.P[: 2 * d, : 2 * d]
-        self.counters.count("pose")
-        return TagPose(int(t.stamp_ns or 0), position, velocity, covariance, fix)
+        covariance[self._pose_index] = P[: 2 * d, : 2 * d]
+        return TagPose(stamp_ns, position, velocity, covariance, fix)
+
+    def smoothed(self, final: bool = False) -> list[TagPose]:
+        """The fixed-lag smoothed track's poses that are ready, oldest first (none without
+        ``track_smooth_lag_s``); ``final``: the ranges ended, so all the states held."""
+        t, smoother = self.tracker, self.tracker.smoother
+        if smoother is None:
+            return []
+        if final and t.stamp_ns is not None:
+            smoother.end(t.stamp_ns, t.x, t.P)
+        ready, smoother.ready = smoother.ready, []
+        return [self._tag_pose(s.stamp_ns, s.x, s.P, None) for s in ready]
 
     def _close_cycle(self) -> TagPose | None:
         cycle, self._cycle = self._cycle, _Cycle()
@@ -169,7 +187,7 @@ class UwbLocaliser:
     def range(self, measured: UwbRangeMeasurement) -> list[TagPose]:
         """One range (stamp order): the tag poses it produced (none, one or two)."""
         position = np.asarray(measured.anchor_position, dtype=np.float64)
-        if not np.all(np.isfinite(position)):
+        if not np.isfinite(position).all():
             self.counters.drop("unknown_anchor")
             return []
         out: list[TagPose] = []

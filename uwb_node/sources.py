@@ -103,7 +103,7 @@ class BagSource:
     def _items(self) -> Iterator[Measurement]:
         from wais_ros.core.bags.io import read_messages
 
-        for message in read_messages(self.config.path, self.topics):
+        for message in read_messages(self.config.path, self.topics, self.ingest.counters):
             try:
                 if message.msgtype == UWB_CIR:
                     yield cir_from_msg(message.msg)

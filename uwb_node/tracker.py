@@ -16,7 +16,9 @@ delays), which far outside a small anchor layout turns the track sideways. Near 
 geometry separates the offsets from the position; far out they hold what was learnt there.
 
 Both gate the innovation (NIS over ``gate_sigma^2``: an NLOS range or a broken fix is refused,
-counted by the caller). Plain numpy, no rclpy.
+counted by the caller). With ``track_smooth_lag_s`` each prediction also feeds a
+:class:`~uwb_node.smoother.FixedLagSmoother` (the filter's own estimates unchanged). Plain
+numpy, no rclpy.
 """
 
 import math
@@ -24,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uwb_node.smoother import FixedLagSmoother
 from wais_ros.core.config import param
 from wais_ros.core.time import NS_PER_S
 
@@ -58,6 +61,11 @@ class TrackerConfig:
     track_link_walk: float = param(
         0.002, "tracker: random walk of each per-link offset, m per sqrt(s)"
     )
+    track_smooth_lag_s: float = param(
+        0.0,
+        "tracker: > 0 = also a fixed-lag RTS-smoothed track, each state with this to twice this "
+        "of later ranges behind it, seconds (the real-time track unchanged); 0 = none",
+    )
 
 
 class KalmanTracker:
@@ -78,14 +86,16 @@ class KalmanTracker:
         self.stamp_ns: int | None = None
         self.last_update_ns: int | None = None
         self.H = np.eye(dims, n)
-        # Q's non-zero entries, the diagonals of its pp, pv, vp and vv blocks and the offsets',
-        # as strided slices of the flattened P (basic slices: no fancy-index copies)
-        self._q_diagonals = [
-            slice(start, start + (dims - 1) * (n + 1) + 1, n + 1)
-            for start in (0, dims, dims * n, dims * n + dims)
-        ]
-        start = 2 * dims * (n + 1)
-        self._link_diagonal = slice(start, start + max(self.links - 1, 0) * (n + 1) + 1, n + 1)
+        lag = config.track_smooth_lag_s
+        self.smoother = FixedLagSmoother(lag, dims) if lag > 0 else None
+        # Q's non-zero entries (the diagonals of its pp, pv, vp and vv blocks, then the
+        # offsets'), as indices into the flattened P, and which of Q's coefficients each takes
+        diagonal = np.arange(dims)
+        rows = np.concatenate([diagonal, diagonal, dims + diagonal, dims + diagonal])
+        columns = np.concatenate([diagonal, dims + diagonal, diagonal, dims + diagonal])
+        links_at = np.arange(2 * dims, n)
+        self._q_index = np.concatenate([rows * n + columns, links_at * (n + 1)])
+        self._q_which = np.concatenate([np.repeat(np.arange(4), dims), np.full(self.links, 4)])
 
     @property
     def started(self) -> bool:
@@ -94,6 +104,8 @@ class KalmanTracker:
     def start(self, stamp_ns: int, position: np.ndarray, covariance: np.ndarray) -> None:
         """A new track at a fix: the velocity unknown (``track_initial_speed_sigma``)."""
         d = self.dims
+        if self.smoother is not None and self.stamp_ns is not None:
+            self.smoother.end(self.stamp_ns, self.x, self.P)
         offsets, offsets_P = self.x[2 * d :].copy(), self.P[2 * d :, 2 * d :].copy()
         self.x = np.zeros(2 * d + self.links)
         self.x[:d] = position[:d]
@@ -120,14 +132,10 @@ class KalmanTracker:
         P[:d] += dt * P[d : 2 * d]  # F P: the position rows gain dt times the velocity rows
         P[:, :d] += dt * P[:, d : 2 * d]  # (F P) F^T, the same on the columns
         b_p, b_v, q = 0.5 * dt**2, dt, self.config.track_accel_sigma**2
+        walk = self.config.track_link_walk**2 * dt
+        coefficients = np.array([b_p * b_p * q, b_p * b_v * q, b_v * b_p * q, b_v * b_v * q, walk])
         flat = P.reshape(-1)  # a view: the copy is C-contiguous
-        pp, pv, vp, vv = self._q_diagonals
-        flat[pp] += b_p * b_p * q
-        flat[pv] += b_p * b_v * q
-        flat[vp] += b_v * b_p * q
-        flat[vv] += b_v * b_v * q
-        if self.links:
-            flat[self._link_diagonal] += self.config.track_link_walk**2 * dt
+        flat[self._q_index] += coefficients[self._q_which]  # each entry once: one add each
         return x, P
 
     def predict(self, stamp_ns: int) -> bool:
@@ -136,7 +144,10 @@ class KalmanTracker:
             return False
         dt = (stamp_ns - self.stamp_ns) / NS_PER_S
         if dt > 0:
-            self.x, self.P = self._propagate(dt)
+            x, P = self._propagate(dt)
+            if self.smoother is not None:
+                self.smoother.predicted(self.stamp_ns, self.x, self.P, dt, x, P)
+            self.x, self.P = x, P
             self.stamp_ns = int(stamp_ns)
         return True
 
@@ -204,7 +215,7 @@ class KalmanTracker:
             return False
         K = Ph / S
         self.x = self.x + K * innovation
-        self.P = self.P - np.outer(Ph, Ph) / S  # P - K H P, exactly symmetric in this order
+        self.P = self.P - np.multiply.outer(Ph, Ph) / S  # P - K H P, exactly symmetric
         self.last_update_ns = int(stamp_ns)
         return True
 

@@ -1,7 +1,8 @@
 """AP map persistence (YAML a user can read) and the uncertainty ellipsoid of an AP.
 
-A robot re-entering a known building loads the map at start, so its first bearing already
-corrects it; the map is written on shutdown or on request.
+A robot re-entering a known building loads the map at start, so its first bearings already
+correct it (once they have checked the map: :func:`against_map`); the map is written on shutdown
+or on request.
 """
 
 import os
@@ -14,6 +15,8 @@ import yaml
 from wais_ros.core.errors import WaisError
 from wais_ros.core.geometry import quaternion_from_matrix
 from wais_ros.core.measurements import AccessPointEstimate, mac_from_str, mac_to_str
+from wifi_graph_node.config import GraphConfig
+from wifi_graph_node.initialisation import Rays, Triangulation, explains, fuse_with_map, triangulate
 
 FORMAT = "wais-ros ap map 1"
 
@@ -89,6 +92,36 @@ def load_ap_map(path: Path) -> list[AccessPointEstimate]:
             )
         aps.append(AccessPointEstimate(txmac, position, covariance, n_bearings))
     return aps
+
+
+def map_prior(
+    position: np.ndarray, covariance: np.ndarray, scale: float, height_sigma: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The prior a loaded AP gets: its saved covariance times ``scale``, except a height the
+    map did not observe (its variance above the height prior's), which gets the height prior
+    (azimuths cannot observe it: a loose prior would let it wander)."""
+    cov = np.asarray(covariance, dtype=np.float64) * scale
+    if cov[2, 2] > height_sigma**2:
+        cov[2, :2] = cov[:2, 2] = 0.0
+        cov[2, 2] = height_sigma**2
+    return position, cov
+
+
+def against_map(
+    rays: Rays, position: np.ndarray, covariance: np.ndarray, cfg: GraphConfig, max_std: float
+) -> tuple[np.ndarray | None, Triangulation | None]:
+    """A loaded AP's position (3x3 ``covariance``) against its rays: where to start it (the
+    map's position where the rays point at it, the fused one where their triangulation agrees
+    within both covariances; None: they do not tell yet, or they disagree) and the
+    triangulation (None if not needed or not found)."""
+    horizontal = position[:2]
+    if explains(rays, horizontal, cfg.ap_min_bearings, cfg.ap_inlier_angle, max_std):
+        return position, None
+    found = triangulate(rays, cfg.ap_min_bearings, cfg.ap_min_spread, cfg.ap_inlier_angle, max_std)
+    if found is None:
+        return None, None
+    fused = fuse_with_map(found, horizontal, covariance[:2, :2])
+    return (None if fused is None else np.append(fused, position[2])), found
 
 
 def uncertainty_ellipsoid(

@@ -4,7 +4,9 @@ An AP is discovered by its MAC address and waits, pending, until its first beari
 it (or, when their rays never spread, until enough of them start it at the paper's RSSI peak).
 Its bearing factors then enter at each keyframe; the misfit of each new bearing is watched, and
 an AP whose recent bearings keep missing it (a wrong start) is re-triangulated under a new key.
-The AP map persists across runs (``ap_map_file``): loaded APs start at the first keyframe.
+The AP map persists across runs (``ap_map_file``). A loaded AP waits for its first bearings
+too: in the graph at once, a wrong map would drag the path, and the bearings measured from it
+would then agree with it. Their rays keep it, fuse it or replace it (``map_aps_corrected``).
 """
 
 import logging
@@ -18,10 +20,10 @@ import numpy as np
 
 from wais_ros.core.measurements import AccessPointEstimate, BearingMeasurement, elevation_tangent
 from wifi_graph_node import factors
-from wifi_graph_node.ap_map import load_ap_map
+from wifi_graph_node.ap_map import against_map, load_ap_map, map_prior
 from wifi_graph_node.bearing_queue import AttachedBearing, BearingQueue
 from wifi_graph_node.config import GraphConfig
-from wifi_graph_node.initialisation import Rays, strongest_rssi_start, triangulate
+from wifi_graph_node.initialisation import Rays, rssi_peak_start, triangulate
 from wifi_graph_node.keyframes import pose_key
 from wifi_graph_node.landmarks import Landmark, LandmarkKind
 from wifi_graph_node.measurement import GraphParts, KeyframeStep
@@ -59,6 +61,8 @@ class AccessPoint(Landmark):
     loaded_bearings: int = 0
     #: bearings forgotten once their keyframes left the fixed lag (without batch_history)
     forgotten_bearings: int = 0
+    #: (position, 3x3 covariance) from a map file, until its bearings start or replace it
+    map_prior: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def n_bearings(self) -> int:
@@ -102,9 +106,8 @@ class Bearings:
             state = AccessPoint(self.kind, ap.txmac)
             cov = np.asarray(ap.covariance, dtype=np.float64)
             cov = 0.5 * (cov + cov.T) + np.eye(3) * 0.01
-            state.prior = (np.asarray(ap.position, dtype=np.float64), cov)
+            state.map_prior = (np.asarray(ap.position, dtype=np.float64), cov)
             state.loaded_bearings = ap.n_bearings
-            state.loaded = True
             self._register(state)
         logger.info("loaded %d APs from %s", len(self._aps), path)
 
@@ -126,8 +129,8 @@ class Bearings:
                 except RuntimeError as exc:
                     cov = ap.prior[1] if ap.prior is not None else np.eye(3)
                     self._count_fallback(ap, exc)
-            elif ap.key is None and ap.prior is not None and ap.loaded:
-                position, cov = ap.prior
+            elif ap.key is None and ap.map_prior is not None:
+                position, cov = ap.map_prior
             else:
                 continue
             out.append(AccessPointEstimate(bytes(ap.ident), position, cov, ap.n_bearings))
@@ -169,13 +172,8 @@ class Bearings:
     # ------------------------------------------------------------------------------ the graph
 
     def factors_for_keyframe(self, step: KeyframeStep) -> tuple[list[Any], list[Landmark]]:
-        """Factors of the bearings whose time has come, and the APs they (or a map) started."""
+        """Factors of the bearings whose time has come, and the APs they started."""
         parts = self._parts
-        loaded: list[Landmark] = []
-        if step.first:
-            loaded = parts.landmarks.start_loaded(
-                self.kind, step.values, self.config.ap_map_prior_scale
-            )
         new_factors: list[Any] = []
         touched: list[AccessPoint] = []
         for txmac, attached in self.queue.take(step.cut_ns):
@@ -205,7 +203,7 @@ class Bearings:
                 b for b in ap.bearings if parts.smoother.holds(pose_key(b.keyframe), step.values)
             ]
             new_factors.extend(self._ap_factors(ap))
-        return new_factors, loaded + list(started)
+        return new_factors, list(started)
 
     def factors(self) -> list[Any]:
         return [f for ap in self._aps.values() if ap.key is not None for f in self._ap_factors(ap)]
@@ -340,13 +338,29 @@ class Bearings:
         return Rays(origins, np.array(angles), sigmas), heights
 
     def _try_start(self, ap: AccessPoint, step: KeyframeStep) -> bool:
-        """Give a pending AP a start (triangulated, or the paper's RSSI peak) and a key."""
+        """Give a pending AP a start (its map's, triangulated, or the RSSI peak) and a key."""
         cfg = self.config
         n = len(ap.pending)
         if n < cfg.ap_min_bearings or (n - ap.last_attempt < 4 and n < cfg.ap_fallback_bearings):
             return False
         ap.last_attempt = n
         rays, heights = self._rays(ap.pending, step.keyframe.index, step.pose)
+        starter = self._map_start if ap.map_prior is not None else self._new_start
+        start = starter(ap, rays, heights)
+        if start is None:
+            return False
+        position, cov, initial = start
+        self._parts.landmarks.start(ap, position, cov, step.values, initial)
+        ap.bearings.extend(ap.pending)
+        ap.pending = []
+        return True
+
+    def _new_start(
+        self, ap: AccessPoint, rays: Rays, heights: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, None] | None:
+        """Triangulated, else after ``ap_fallback_bearings`` the paper's RSSI peak."""
+        cfg = self.config
+        n = len(ap.pending)
         found = triangulate(
             rays, cfg.ap_min_bearings, cfg.ap_min_spread, cfg.ap_inlier_angle, _MAX_INIT_STD
         )
@@ -357,21 +371,29 @@ class Bearings:
             self._parts.counters.count("access_points_triangulated")
         elif n >= cfg.ap_fallback_bearings:
             rssi = np.array([b.rssi for b in ap.pending])
-            start = strongest_rssi_start(rays.origins, rays.angles, rssi)
-            if start is None:
-                k = n - 1  # no RSSI: the latest ray origin stands in for the peak
-                start = rays.origins[k] + 0.1 * np.array(
-                    [np.cos(rays.angles[k]), np.sin(rays.angles[k])]
-                )
-                height = float(heights[k]) + cfg.ap_height
-            else:
-                height = float(heights[int(np.nanargmax(rssi))]) + cfg.ap_height
-            position = np.append(start, height)
+            position = rssi_peak_start(rays, heights, rssi, cfg.ap_height)
             cov = np.diag([cfg.ap_prior_sigma**2] * 2 + [cfg.ap_height_sigma**2])
             self._parts.counters.count("access_points_started_at_rssi_peak")
         else:
-            return False
-        self._parts.landmarks.start(ap, position, cov, step.values)
-        ap.bearings.extend(ap.pending)
-        ap.pending = []
-        return True
+            return None
+        return position, cov, None
+
+    def _map_start(
+        self, ap: AccessPoint, rays: Rays, heights: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None] | None:
+        """A loaded AP, checked by rays from a path it has not dragged (it is not in the graph
+        yet): under its map prior where they agree (:func:`~wifi_graph_node.ap_map.against_map`
+        or never tell), else as a new AP (counted, warned)."""
+        assert ap.map_prior is not None
+        cfg = self.config
+        position, cov = map_prior(*ap.map_prior, cfg.ap_map_prior_scale, cfg.ap_height_sigma)
+        at, found = against_map(rays, position, cov, cfg, _MAX_INIT_STD)
+        if at is not None:
+            return position, cov, at
+        if found is None:
+            return (position, cov, None) if len(ap.pending) >= cfg.ap_fallback_bearings else None
+        self._parts.counters.count("map_aps_corrected")
+        distance = np.linalg.norm(found.position - position[:2])
+        logger.warning("%s is %.1f m off the map (map_aps_corrected)", ap, distance)
+        ap.map_prior = None
+        return self._new_start(ap, rays, heights)

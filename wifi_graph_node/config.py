@@ -123,7 +123,9 @@ class GraphConfig(ReportingConfig):
         "", "YAML AP map loaded at start (if it exists) and written on shutdown; empty = none"
     )
     ap_map_prior_scale: float = param(
-        4.0, "loaded APs get a prior of their saved covariance times this"
+        4.0,
+        "loaded APs get a prior of their saved covariance times this (a height the map did not "
+        "observe: ap_height_sigma's)",
     )
     odom_scale_window: float = param(
         0.0,
@@ -177,7 +179,9 @@ class GraphConfig(ReportingConfig):
     uwb_range_scale: bool = param(
         False,
         "estimate a range scale error beside the bias (a fast ranging clock reads every range "
-        "some percent long; Plaza's 7%); needs uwb_bias common or per_anchor",
+        "some percent long; Plaza's 7%) once the fused ranges spread 3 m (std), against the "
+        "surveyed anchors or, with mapped ones, the odometry's length; needs uwb_bias common "
+        "or per_anchor",
     )
     uwb_scale_sigma: float = param(0.1, "std of the prior of the range scale error (0.1 = 10%)")
     uwb_scale_walk: float = param(

@@ -38,7 +38,14 @@ def bearing_noise(
     vertical = _NO_WEIGHT
     if np.isfinite(elevation) and np.isfinite(elevation_sigma) and elevation_sigma > 0:
         vertical = (np.cos(elevation) ** 2 / elevation_sigma) ** 2
-    base = gtsam.noiseModel.Diagonal.Precisions(np.array([1.0 / sigma**2, vertical]))
+    return _robust(1.0 / sigma**2, float(vertical), huber_k)
+
+
+@functools.lru_cache(maxsize=256)
+def _robust(horizontal: float, vertical: float, huber_k: float) -> gtsam.noiseModel.Base:
+    """One noise model per precision pair, shared by the factors that have it (immutable; a
+    keyframe's bearings mostly share one sigma)."""
+    base = gtsam.noiseModel.Diagonal.Precisions(np.array([horizontal, vertical]))
     return gtsam.noiseModel.Robust.Create(_huber(huber_k), base)
 
 
@@ -132,14 +139,24 @@ def tilt_prior(key: int, odom_pose: gtsam.Pose3, sigma: float) -> gtsam.PriorFac
     Azimuths of APs above the robot couple strongly to the radio's tilt, which odometry steps
     alone let random-walk: VIO/LIO observe gravity, a wheeled robot stays level.
     """
-    noise = gtsam.noiseModel.Diagonal.Precisions(np.array([sigma**-2, sigma**-2, 0, 0, 0, 0]))
-    return gtsam.PriorFactorPose3(key, odom_pose, noise)
+    return gtsam.PriorFactorPose3(key, odom_pose, _tilt_noise(sigma))
+
+
+@functools.cache
+def _tilt_noise(sigma: float) -> gtsam.noiseModel.Base:
+    """One noise model per std, shared by every keyframe's prior (immutable)."""
+    return gtsam.noiseModel.Diagonal.Precisions(np.array([sigma**-2, sigma**-2, 0, 0, 0, 0]))
 
 
 def plane_prior(key: int, height: float, sigma: float) -> gtsam.PoseTranslationPrior3D:
     """A keyframe's height in ``map`` held at the plane's (x and y free)."""
-    noise = gtsam.noiseModel.Diagonal.Precisions(np.array([0.0, 0.0, sigma**-2]))
-    return gtsam.PoseTranslationPrior3D(key, np.array([0.0, 0.0, height]), noise)
+    return gtsam.PoseTranslationPrior3D(key, np.array([0.0, 0.0, height]), _plane_noise(sigma))
+
+
+@functools.cache
+def _plane_noise(sigma: float) -> gtsam.noiseModel.Base:
+    """One noise model per std, shared by every keyframe's prior (immutable)."""
+    return gtsam.noiseModel.Diagonal.Precisions(np.array([0.0, 0.0, sigma**-2]))
 
 
 def ap_prior(key: int, position: np.ndarray, covariance: np.ndarray) -> gtsam.PriorFactorPoint3:

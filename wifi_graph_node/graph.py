@@ -280,7 +280,10 @@ class WifiGraph:
         if last is None:
             anchor = self._map_T_odom.compose(pose)
         else:
-            anchor = self._estimates.pose(last.index)
+            try:
+                anchor = self._estimates.pose(last.index)
+            except RuntimeError:  # a solver that could not recover (estimate_failures)
+                anchor = self._map_T_odom.compose(last.odom)
         new_factors, initial = self._odometry.keyframe_factors(last, kf, o, anchor)
         values = gtsam.Values()
         key = pose_key(kf.index)
@@ -322,15 +325,51 @@ class WifiGraph:
             logger.warning("iSAM2 could not solve this step (%s); holding back", exc)
             for m in self._measurements:
                 m.hold_back(started)
-            self._smoother.recover(self._parts, stamp_ns)
+            self._recover(stamp_ns)
 
     def _after_update(self, step: KeyframeStep) -> None:
         if not self._factor_log.keep_all:
             first = self._smoother.first_in_window(self._keyframes)
             for m in self._measurements:
                 m.forget_before(first)
-        if self._smoother.after_step(step.keyframe.index):
-            self._estimates.invalidate()
+        try:
+            if self._smoother.after_step(step.keyframe.index):
+                self._estimates.invalidate()
+            self._read_step(step)
+        except RuntimeError as exc:
+            # QR solves an indeterminate step without a word; reading its estimate raises
+            self.counters.count("indeterminant_estimates")
+            logger.warning("iSAM2 could not give this step's estimate (%s); recovering", exc)
+            if self._recover(step.keyframe.stamp_ns):
+                try:
+                    self._read_step(step)
+                except RuntimeError as again:
+                    self._estimate_failed(again)
+
+    def _recover(self, stamp_ns: int) -> bool:
+        """Recover the solver after a failed step or read; False (counted) when it cannot."""
+        try:
+            self._smoother.recover(self._parts, stamp_ns)
+        except RuntimeError as exc:
+            self._estimate_failed(exc)
+            return False
+        return True
+
+    def _estimate_failed(self, cause: RuntimeError) -> None:
+        """Even a recovered solver gives no estimate: the previous correction stays (counted,
+        warned once: the next steps try again)."""
+        if self.counters["estimate_failures"] == 0:
+            logger.warning(
+                "the solver gives no estimate even after recovering (%s); keeping the previous "
+                "map -> odom correction (counted as estimate_failures)",
+                cause,
+            )
+        self.counters.count("estimate_failures")
+        self._estimates.invalidate()
+
+    def _read_step(self, step: KeyframeStep) -> None:
+        """The step's estimates: the correction, then what each measurement and the
+        odometry scale take from them."""
         estimate = self._smoother.pose(pose_key(step.keyframe.index))
         self._map_T_odom = estimate.compose(step.keyframe.odom.inverse())
         for m in self._measurements:

@@ -5,6 +5,8 @@ weak prior, and reports that a start more than 5 m off makes iSAM fail. We first
 AP's first bearings once their rays cross at a wide enough angle (a consensus of ray pairs, so
 outliers do not vote, refined by least squares), and keep the paper's RSSI start only as the
 fallback for an AP whose rays never spread (one seen only straight ahead, along a corridor).
+An AP from a map is checked against the same rays: kept where they point at it, fused with their
+triangulation where both agree, and replaced by it where they do not.
 """
 
 from dataclasses import dataclass
@@ -23,6 +25,8 @@ _MIN_INLIER_FRACTION = 0.6
 _MAX_MEDIAN_WHITENED = 1.2
 #: rays from closer than this (horizontally) to the AP do not vote: their direction is noise
 _MIN_RANGE = 1.0
+#: squared Mahalanobis distance (2 dof, 99.9 %) beyond which a map and a triangulation disagree
+_MAP_CHI2 = 13.8
 
 
 @dataclass
@@ -109,6 +113,47 @@ def angular_spread(origins: np.ndarray, point: np.ndarray) -> float:
     return float(2.0 * np.pi - gaps.max())
 
 
+def _fits(rays: Rays, point: np.ndarray, inliers: np.ndarray, min_rays: int) -> bool:
+    """Whether ``point`` explains the rays: enough inliers, most rays (outliers are a
+    minority), scattered like their noise (a false crossing of a pencil of rays from afar fits
+    them all loosely, the true position fits them to their sigma)."""
+    if inliers.sum() < min_rays:
+        return False
+    far = np.linalg.norm(point[None, :] - rays.origins, axis=1) >= _MIN_RANGE
+    if inliers.sum() < _MIN_INLIER_FRACTION * far.sum():
+        return False
+    whitened = np.abs(angular_residuals(rays, point)[inliers]) / rays.sigmas[inliers]
+    return bool(np.median(whitened) <= _MAX_MEDIAN_WHITENED)
+
+
+def explains(
+    rays: Rays, point: np.ndarray, min_rays: int, inlier_angle: float, max_std: float
+) -> bool:
+    """Whether the rays point at ``point`` (a position from a map) as they would at the AP and
+    pin it down to ``max_std``: the tests :func:`triangulate` puts its own fit to, the spread
+    aside (a pencil of rays from afar fits any point along it, and tells nothing)."""
+    inliers = _inliers(rays, point, inlier_angle)
+    if not _fits(rays, point, inliers, min_rays):
+        return False
+    _, cov = _refine(rays, point, np.flatnonzero(inliers), iterations=1)
+    return bool(np.all(np.isfinite(cov)) and np.sqrt(np.linalg.eigvalsh(cov).max()) <= max_std)
+
+
+def fuse_with_map(
+    found: Triangulation, position: np.ndarray, covariance: np.ndarray
+) -> np.ndarray | None:
+    """The information-weighted mean of a triangulation and a map's horizontal position (2x2
+    ``covariance``), or None when they disagree beyond both covariances: the map is wrong."""
+    difference = found.position - position
+    if difference @ np.linalg.solve(covariance + found.covariance, difference) > _MAP_CHI2:
+        return None
+    info_map, info_found = np.linalg.inv(covariance), np.linalg.inv(found.covariance)
+    fused: np.ndarray = np.linalg.solve(
+        info_map + info_found, info_map @ position + info_found @ found.position
+    )
+    return fused
+
+
 def triangulate(
     rays: Rays, min_rays: int, min_spread: float, inlier_angle: float, max_std: float
 ) -> Triangulation | None:
@@ -128,21 +173,27 @@ def triangulate(
     for _ in range(2):
         best, cov = _refine(rays, best, np.flatnonzero(inliers))
         inliers = _inliers(rays, best, inlier_angle)
-    if inliers.sum() < min_rays or not np.all(np.isfinite(cov)):
-        return None
-    far = np.linalg.norm(best[None, :] - rays.origins, axis=1) >= _MIN_RANGE
-    if inliers.sum() < _MIN_INLIER_FRACTION * far.sum():
-        return None
-    # the inliers must scatter like their noise: a false crossing of a pencil of rays from
-    # afar fits them all loosely, the true position fits them to their sigma
-    whitened = np.abs(angular_residuals(rays, best)[inliers]) / rays.sigmas[inliers]
-    if np.median(whitened) > _MAX_MEDIAN_WHITENED:
+    if not np.all(np.isfinite(cov)) or not _fits(rays, best, inliers, min_rays):
         return None
     if angular_spread(rays.origins[inliers], best) < min_spread:
         return None
     if np.sqrt(np.linalg.eigvalsh(cov).max()) > max_std:
         return None
     return Triangulation(best, cov, np.flatnonzero(inliers))
+
+
+def rssi_peak_start(
+    rays: Rays, heights: np.ndarray, rssi: np.ndarray, ap_height: float
+) -> np.ndarray:
+    """The paper's start in 3D, ``ap_height`` above the radio's height there; without RSSI,
+    the latest ray origin stands in for the peak."""
+    start = strongest_rssi_start(rays.origins, rays.angles, rssi)
+    if start is None:
+        k = len(rays.angles) - 1
+        start = rays.origins[k] + 0.1 * np.array([np.cos(rays.angles[k]), np.sin(rays.angles[k])])
+    else:
+        k = int(np.nanargmax(rssi))
+    return np.append(start, float(heights[k]) + ap_height)
 
 
 def strongest_rssi_start(

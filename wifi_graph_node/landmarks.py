@@ -48,8 +48,6 @@ class Landmark:
     #: the start it was given: (position, 3x3 covariance)
     prior: tuple[np.ndarray, np.ndarray] | None = None
     reinits: int = 0
-    #: from a map file (known before it was first measured)
-    loaded: bool = False
 
     def __str__(self) -> str:
         return f"{self.kind.name} {self.ident.hex(':')}"
@@ -94,28 +92,21 @@ class LandmarkRegistry:
         return [lm.key for lm in self._landmarks.values() if lm.key is not None]
 
     def start(
-        self, landmark: Landmark, position: np.ndarray, cov: np.ndarray, values: gtsam.Values
+        self,
+        landmark: Landmark,
+        position: np.ndarray,
+        cov: np.ndarray,
+        values: gtsam.Values,
+        initial: np.ndarray | None = None,
     ) -> None:
-        """Give a landmark its key, its prior and its initial value (in this step's ``values``)."""
+        """Give a landmark its key, its prior at ``position`` and its initial value (in this
+        step's ``values``): ``initial``, else the prior's position."""
         landmark.key = self._new_key(landmark.kind)
         landmark.prior = (position, cov)
-        values.insert(landmark.key, position)
-        self._factor_log.initial.insert(landmark.key, position)
-        logger.info(
-            "%s starts at (%.2f, %.2f, %.2f)", landmark, position[0], position[1], position[2]
-        )
-
-    def start_loaded(
-        self, kind: LandmarkKind, values: gtsam.Values, prior_scale: float
-    ) -> list[Landmark]:
-        """Start the landmarks of a kind known from a map, their saved covariance scaled."""
-        started = []
-        for lm in self._landmarks.values():
-            if lm.kind.char == kind.char and lm.key is None and lm.prior is not None:
-                position, cov = lm.prior
-                self.start(lm, position, cov * prior_scale, values)
-                started.append(lm)
-        return started
+        at = position if initial is None else initial
+        values.insert(landmark.key, at)
+        self._factor_log.initial.insert(landmark.key, at)
+        logger.info("%s starts at (%.2f, %.2f, %.2f)", landmark, at[0], at[1], at[2])
 
     def hold_back(self, landmark: Landmark) -> None:
         """Undo a start whose step failed: no key, no prior, until it is started again."""

@@ -53,6 +53,9 @@ class OdometryInput:
         self._plane_z: float | None = None
         window = config.odom_scale_window
         self.scale = OdometryScale(window) if window > 0 else None
+        #: the last message covariance checked and the answer: it is checked again as the
+        #: start of the next keyframe's step
+        self._checked: tuple[tuple[int, ...], bytes, bool] | None = None
 
     def _on_plane(self, o: OdometrySample, pose: Any) -> bool:
         variances = np.diag(np.asarray(o.covariance, dtype=np.float64).reshape(6, 6))
@@ -146,6 +149,15 @@ class OdometryInput:
                 return False
         return True
 
+    def _positive_definite(self, cov: np.ndarray) -> bool:
+        """:func:`is_positive_definite` of a message covariance, answered again without the
+        Cholesky when it is the one checked last (tens of microseconds)."""
+        values = np.asarray(cov, dtype=np.float64)
+        shape, data = values.shape, values.tobytes()
+        if self._checked is None or self._checked[:2] != (shape, data):
+            self._checked = (shape, data, is_positive_definite(values))
+        return self._checked[2]
+
     def _step_covariance(self, last: Keyframe, step: Any, o: OdometrySample) -> np.ndarray:
         cfg = self.config
         if self._jump_since_keyframe:
@@ -154,8 +166,8 @@ class OdometryInput:
             return np.diag([spread**2] * 3 + [0.05**2, 0.05**2, 0.5**2])
         if (
             cfg.use_odom_covariance
-            and is_positive_definite(last.covariance)
-            and is_positive_definite(o.covariance)
+            and self._positive_definite(last.covariance)
+            and self._positive_definite(o.covariance)
         ):
             growth = factors.covariance_growth(last.odom, last.covariance, o.covariance)
             if is_positive_definite(growth):

@@ -2,7 +2,8 @@
 
 Ranges read long: by a bias of the hardware and antennas, and, when the ranging clock runs
 fast, by a scale (Plaza: 7% at every distance, which a constant bias fits at one distance
-only). Each is a chain of scalar variables (keys ``b``, ``s``), a new one every
+only); the scale starts only when the ranges observe it (:meth:`RangeCalibration.
+observe`). Each is a chain of scalar variables (keys ``b``, ``s``), a new one every
 ``uwb_bias_period`` seconds of keyframes with ranges (one per keyframe cost 7 ms per update on
 the office), tied by a random walk (``uwb_bias_walk``, ``uwb_scale_walk`` per sqrt second).
 Living with the keyframes (a fixed lag marginalises each after its lag), nothing has to be kept
@@ -28,6 +29,10 @@ BIAS_CHAR = "b"
 SCALE_CHAR = "s"
 #: variables of one chain kind per keyframe step at most (common: 1; per anchor: one each)
 _CHAIN_SLOTS = 64
+#: fused ranges before their spread is judged (20 put its std within ~16%)
+SCALE_MIN_RANGES = 20
+#: metres the fused ranges of each bias chain must spread (std, pooled) for the scale to start
+SCALE_MIN_SPREAD_M = 3.0
 
 
 @dataclass
@@ -60,6 +65,10 @@ class RangeCalibration:
         self._factors: list[tuple[int, Any]] = []
         self._keys: list[tuple[int, int]] = []
         self._period_ns = round(parts.config.uwb_bias_period * 1e9)
+        #: bias chain -> (count, mean, sum of squared deviations) of its fused ranges
+        self._spread: dict[str | None, tuple[int, float, float]] = {}
+        #: the scale starts at the next keyframe step (``_scale_due``: after this update)
+        self.scale_started = self._scale_due = False
 
     def chain_of(self, anchor: str) -> str | None:
         """The bias chain a range of ``anchor`` belongs to (None: no bias)."""
@@ -85,11 +94,33 @@ class RangeCalibration:
                 step,
                 new,
             )
-        if cfg.uwb_range_scale:
+        if self.scale_started and bias_chain is not None:
             scale_key = self._key(
                 "", SCALE_CHAR, 0.0, cfg.uwb_scale_sigma, cfg.uwb_scale_walk, step, new
             )
         return bias_key, scale_key
+
+    def observe(self, range_m: float, bias_chain: str | None) -> None:
+        """Count a fused range towards starting the range scale (for the ranges after).
+
+        A scale is the ranges' length against the map's, which a survey gives (surveyed
+        anchors) or the odometry (mapped anchors are placed by the ranges at tag positions
+        the odometry spaced: there the scale is only as good as the odometry's, Plaza's wheels
+        against its 7%; with no odometry no anchor can be mapped). Beside a bias, a scale
+        shows only as ``s * (d - mean d)``: while the fused ranges of each bias chain spread
+        (std) less than ``SCALE_MIN_SPREAD_M`` the two trade (a 2% scale over 1 m is 2 cm,
+        under a range's noise), and the librsf labyrinth's 0.2-3.4 m ranges took the scale
+        to -1 with the bias at the mean range, which fits any path."""
+        if not self.config.uwb_range_scale or self._scale_due:
+            return
+        n, mean, m2 = self._spread.get(bias_chain, (0, 0.0, 0.0))
+        n += 1
+        delta = range_m - mean
+        mean += delta / n
+        self._spread[bias_chain] = (n, mean, m2 + delta * (range_m - mean))
+        total = sum(v[0] for v in self._spread.values())
+        pooled = sum(v[2] for v in self._spread.values()) / total
+        self._scale_due = total >= SCALE_MIN_RANGES and pooled >= SCALE_MIN_SPREAD_M**2
 
     def corrected(self, range_m: float, bias_chain: str | None) -> float:
         """A range with the latest estimates of its bias and the scale taken out."""
@@ -130,11 +161,18 @@ class RangeCalibration:
                 initial.erase(key)
 
     def after_update(self) -> None:
-        """Keep each chain's latest estimate."""
+        """Keep each chain's latest estimate; start the scale when it became due."""
         smoother = self._parts.smoother
         for chain in (c for chains in self._chains.values() for c in chains.values()):
             if chain.key is not None and smoother.has(chain.key):
                 chain.value = smoother.scalar(chain.key)
+        if self._scale_due and not self.scale_started:
+            self.scale_started = True
+            # the bias beside a scale is another state than the bias alone, which took the
+            # scale in at the mean distance: its chains start again from their prior (their
+            # random walk could not take a 5% scale's metre back in minutes)
+            for chain in self._chains.get(BIAS_CHAR, {}).values():
+                chain.key = None
 
     def latest_key(self, char: str, name: str = "") -> int | None:
         """The last variable of a chain (None before its first)."""

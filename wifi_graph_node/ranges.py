@@ -17,7 +17,8 @@ missing it, as APs are.
 
 Ranges read long: a bias (``uwb_bias``: common or per link) and, with ``uwb_range_scale``, a
 scale error (Plaza's 2.8 m is 7% at every distance), estimated as chains of scalar variables
-beside the keyframes (``range_calibration``).
+beside the keyframes (``range_calibration``). The scale starts only once the fused ranges
+spread enough to tell it from the bias.
 """
 
 import logging
@@ -174,6 +175,7 @@ class Ranges:
                 continue
             anchor.ranges.append(attached)
             anchor.fused += 1
+            self.calibration.observe(attached.range_m, attached.bias_chain)
             accepted.append((anchor, attached))
         new += self._range_factors(accepted)
         for anchor in touched:
@@ -301,6 +303,7 @@ class Ranges:
         anchor.ranges = [r for r in anchor.pending if holds(pose_key(r.keyframe), step.values)]
         for r in anchor.ranges:
             self._calibrate(r, step, new)
+            self.calibration.observe(r.range_m, r.bias_chain)
         anchor.fused += len(anchor.ranges)
         anchor.pending = []
         return True
@@ -366,7 +369,7 @@ class Ranges:
         out: list[Any] = []
         groups: dict[tuple[int, int | None, int | None], list[Any]] = {}
         for anchor, r in ranges:
-            if anchor.surveyed is not None and self.config.uwb_range_scale:
+            if anchor.surveyed is not None and r.scale_key is not None:
                 row = (anchor.surveyed, r.range_m, r.sigma, r.tag_in_keyframe)
                 groups.setdefault((r.keyframe, r.bias_key, r.scale_key), []).append(row)
             else:

@@ -6,6 +6,12 @@ iSAM2 is configured on purpose (docs/FACTS.md section 5), as measured with ``ben
 relinearisation threshold per kind of variable (poses 0.1, APs 0.25 m: every AP relinearisation
 re-eliminates every clique, as the APs sit in all separators), checked on every step (skip 10
 let the fixed lag marginalise badly linearised poses) and only where the step changed something.
+Where the time goes (office, 22 min, session 5): 28% of the steps re-eliminate at least 65% of
+the variables, which iSAM2 then solves as a batch (every factor relinearised; two thirds of its
+time), because poses up to ~40 keyframes back relinearise as the path settles. A looser pose
+threshold (0.2-0.3 m on the translation) avoids them but loses the track (ATE median 0.36 ->
+2.3-2.5 m); marginalising in 10 s bunches (between them iSAM2 orders the newest keys last, which
+the fixed lag's constrained ordering does not) only cuts them to 21%, at ATE 0.39 m.
 The fixed-lag variant keeps the last ``lag`` seconds of keyframes, bounding the update time for
 long runs; the APs are re-stamped on every update so that they are never marginalised away.
 
@@ -302,17 +308,24 @@ class FixedLagSmoother(WholeGraphSmoother):
         return True
 
     def recover(self, parts: GraphParts, stamp_ns: int) -> None:
-        """Start again from the latest keyframe and the landmarks, with loose priors."""
+        """Start again from the latest keyframe and the landmarks, with loose priors; from
+        where iSAM2 linearised when it cannot give its estimate (an indeterminate system)."""
         last = parts.keyframes.last
         assert last is not None  # a step follows a keyframe
         graph = gtsam.NonlinearFactorGraph()
         values = gtsam.Values()
         key = pose_key(last.index)
-        pose = parts.estimates.pose(last.index)
+        try:
+            pose = parts.estimates.pose(last.index)
+            carried = parts.landmarks.carry_over(self.has, self.point)
+        except RuntimeError:
+            held = self._isam.getLinearizationPoint()
+            pose = held.atPose3(key)
+            carried = parts.landmarks.carry_over(held.exists, held.atPoint3)
         graph.add(factors.pose_prior(key, pose, np.full(6, _RESTART_POSE_SIGMA)))
         values.insert(key, pose)
         kept = []
-        for landmark_key, position, cov in parts.landmarks.carry_over(self.has, self.point):
+        for landmark_key, position, cov in carried:
             graph.add(factors.ap_prior(landmark_key, position, cov))
             values.insert(landmark_key, position)
             kept.append(landmark_key)

@@ -1,16 +1,12 @@
 """csi_node as a process: live UDP, pcap and bag replay, diagnostics, start-up errors."""
 
-import signal
 import socket
 import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
 from rf_msgs.msg import Wifi
 
 from csi_node.config import CsiConfig
@@ -18,21 +14,17 @@ from csi_node.ingest import CsiIngest
 from csi_node.pcap import PcapReader
 from csi_node.sources import capture_frames
 from tests.csi.shared import SHARED_PCAP
+from tests.node_process import BIN, Listener, start_node, stop_node, subscriber_node
 from wais_ros.core.counters import Counters
 from wais_ros.core.messages import frame_from_wifi
-from wais_ros.core.ros.qos import STREAM
 
-BIN = Path(sys.executable).parent
 N_PACKETS = 293
 
 
 @pytest.fixture(scope="module")
 def ros_node():
-    rclpy.init()
-    node = rclpy.create_node("csi_test_subscriber")
-    yield node
-    node.destroy_node()
-    rclpy.shutdown()
+    with subscriber_node("csi_test_subscriber") as node:
+        yield node
 
 
 @pytest.fixture(scope="module")
@@ -48,46 +40,22 @@ def _free_udp_port() -> int:
         return s.getsockname()[1]
 
 
-class _Listener:
-    """Collects /csi and /diagnostics of one node run under a private topic."""
+class _Listener(Listener):
+    """Collects /csi (with arrival times) and /diagnostics of one node run."""
 
     def __init__(self, node, topic: str) -> None:
-        self.node = node
+        super().__init__(node)
         self.frames: list = []
         self.arrivals: list[float] = []
-        self.diagnostics: list = []
-        self.sub = node.create_subscription(Wifi, topic, self._on_frame, STREAM)
-        self.diag = node.create_subscription(
-            DiagnosticArray, "/diagnostics", self.diagnostics.append, 10
-        )
+        self.sub = self.subscribe(Wifi, topic, self._on_frame)
 
     def _on_frame(self, msg) -> None:
         self.frames.append(msg)
         self.arrivals.append(time.monotonic())
 
-    def spin_until(self, done, timeout: float) -> None:
-        deadline = time.monotonic() + timeout
-        while not done() and time.monotonic() < deadline:
-            rclpy.spin_once(self.node, timeout_sec=0.05)
-
-    def close(self) -> None:
-        self.node.destroy_subscription(self.sub)
-        self.node.destroy_subscription(self.diag)
-
 
 def _start(topic: str, **params) -> subprocess.Popen:
-    args = [str(BIN / "csi_node"), "--ros-args", "-p", f"topic:={topic}"]
-    for name, value in params.items():
-        args += ["-p", f"{name}:={value}"]
-    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def _stop(proc: subprocess.Popen) -> str:
-    proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=30)
-    assert proc.returncode == 0, out
-    assert "Traceback" not in out
-    return out
+    return start_node("csi_node", ["-p", f"topic:={topic}"], **params)
 
 
 def _assert_same_frame(msg, want) -> None:
@@ -121,9 +89,9 @@ def test_live_udp_every_frame_reaches_a_subscriber_in_another_process(ros_node, 
                 time.sleep(0.0005)
         sent_to = ros_node.get_clock().now().nanoseconds
         listener.spin_until(lambda: len(listener.frames) >= N_PACKETS, 30)
-        listener.spin_until(lambda: _counted(listener.diagnostics).get("packets"), 10)
+        listener.spin_until(lambda: listener.counted("csi_node").get("packets"), 10)
     finally:
-        _stop(proc)
+        stop_node(proc)
         listener.close()
     assert len(listener.frames) == N_PACKETS
     for msg, want in zip(listener.frames, expected, strict=True):
@@ -133,15 +101,9 @@ def test_live_udp_every_frame_reaches_a_subscriber_in_another_process(ros_node, 
     # the receive time on the ROS clock: within the sending, or just after it (socket queue)
     assert sent_from <= stamps[0] and stamps[-1] <= sent_to + 200_000_000
     assert stamps == sorted(stamps)
-    counts = _counted(listener.diagnostics)
+    counts = listener.counted("csi_node")
     assert counts["packets"] == counts["frames"] == str(N_PACKETS)
     assert not any(k.startswith("dropped/") for k in counts)
-
-
-def _counted(diagnostics: list) -> dict[str, str]:
-    """The counters of the latest csi_node diagnostics status."""
-    statuses = [s for d in diagnostics for s in d.status if s.name.startswith("csi_node")]
-    return {v.key: v.value for v in statuses[-1].values} if statuses else {}
 
 
 @pytest.mark.ros
@@ -162,7 +124,7 @@ def test_replay_sources_loop_the_recording_in_order(ros_node, expected, source, 
     try:
         listener.spin_until(lambda: len(listener.frames) >= 2 * N_PACKETS, 40)
     finally:
-        _stop(proc)
+        stop_node(proc)
         listener.close()
     seqs = [m.seq_num for m in listener.frames]
     first = [f.seq for f in expected]

@@ -117,3 +117,82 @@ def test_a_fixed_lag_compacts_the_slots_of_removed_factors(monkeypatch):
     assert kept < compacted._smoother._compact_at < grown / 2  # the removed factors' slots go
     # the same problem solved: as accurate (the graph's discrete choices make it not the same)
     assert np.all(got <= expected + 0.15), (got, expected)
+
+
+def _solver_fails_to_read(graph, monkeypatch, after_keyframe, reads):
+    """The solver's next ``reads`` pose reads raise once keyframe ``after_keyframe``'s update
+    went through: a step QR solved without a word, whose estimate is indeterminate (as a
+    correct loaded map with bench bearing seed 2 gave on the committed code)."""
+    solver = graph._smoother
+    real_update, real_pose = solver.update, solver.pose
+    state = {"armed": False, "left": reads}
+
+    def update(*args):
+        real_update(*args)
+        if graph.counters["keyframes"] == after_keyframe + 1 and state["left"] == reads:
+            state["armed"] = True
+
+    def pose(key):
+        if state["armed"] and state["left"] > 0:
+            state["left"] -= 1
+            raise RuntimeError("Indeterminate linear system detected near x1 (injected)")
+        return real_pose(key)
+
+    monkeypatch.setattr(solver, "update", update)
+    monkeypatch.setattr(solver, "pose", pose)
+    return state
+
+
+@pytest.mark.parametrize(
+    ("fixed_lag", "reads", "failures"),
+    [
+        (0.0, 1, 0),  # the rebuild gives the estimate
+        (30.0, 1, 0),  # the restarted window gives it
+        (30.0, 2, 0),  # the window restarts from where iSAM2 linearised
+        (0.0, 3, 1),  # no estimate even rebuilt; the next keyframe starts dead-reckoned
+        (30.0, 4, 1),
+    ],
+)
+def test_a_solver_that_gives_no_estimate_is_counted_not_a_crash(
+    monkeypatch, caplog, fixed_lag, reads, failures
+):
+    world = make_world(seed=3, duration_s=90.0)  # 60 keyframes: APs found by the 40th
+    truth = {t.stamp_ns: t.position for t in world.truth}
+    config = GraphConfig(radio_pose=world.radio_pose, fixed_lag=fixed_lag)
+    clean = feed(WifiGraph(config), world)
+    graph = WifiGraph(config)
+    state = _solver_fails_to_read(graph, monkeypatch, after_keyframe=40, reads=reads)
+    corrections = []
+    real_add = graph.add_odometry
+
+    def add_odometry(o):
+        keyframes = graph.counters["keyframes"]
+        before = graph.map_to_odom(o.stamp_ns)
+        out = real_add(o)
+        if graph.counters["keyframes"] == keyframes + 1 == 41:
+            corrections.append((before, graph.map_to_odom(o.stamp_ns)))
+        return out
+
+    monkeypatch.setattr(graph, "add_odometry", add_odometry)
+    with caplog.at_level(logging.WARNING, logger="wifi_graph_node"):
+        out = feed(graph, world)
+    assert state["left"] == 0  # every injected failure was met
+    assert len(out) == len(clean) == len(world.odom)
+    assert all(np.isfinite(o.position).all() and np.isfinite(o.orientation).all() for o in out)
+    counts = graph.counters.snapshot()
+    assert counts["indeterminant_estimates"] == 1
+    assert counts.get("estimate_failures", 0) == failures
+    assert len(_warnings(caplog, "keeping the previous map -> odom")) == failures
+    ((before, after),) = corrections
+    kept = np.array_equal(before.translation, after.translation) and np.array_equal(
+        before.rotation, after.rotation
+    )
+    assert kept == bool(failures)
+    # the run goes on as well as without the failure (its last 20 s)
+    late = [o.stamp_ns for o in clean[-400:]]
+    err = {
+        name: np.median([np.linalg.norm(o.position - truth[o.stamp_ns]) for o in run[-400:]])
+        for name, run in (("clean", clean), ("failed", out))
+    }
+    assert late == [o.stamp_ns for o in out[-400:]]
+    assert err["failed"] < err["clean"] + 0.3, err

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from tests.graph.world import CORRIDOR_APS, CORRIDOR_ROUTE, feed, make_world
+from wais_ros.core.counters import Counters
 from wais_ros.core.errors import ConfigError
 from wais_ros.core.geometry import pose_matrix
 from wais_ros.core.measurements import BearingMeasurement, OdometrySample
@@ -15,6 +16,8 @@ from wifi_graph_node.ap_map import load_ap_map, save_ap_map
 from wifi_graph_node.batch import batch_optimum
 from wifi_graph_node.config import GraphConfig
 from wifi_graph_node.graph import WifiGraph
+from wifi_graph_node.keyframes import Keyframe
+from wifi_graph_node.odometry import OdometryInput
 
 
 def _graph(world, **overrides) -> WifiGraph:
@@ -296,3 +299,36 @@ def test_bearing_only_before_odometry_is_buffered():
     g.add_odometry(OdometrySample(10, np.zeros(3), np.array([0, 0, 0, 1.0])))
     g.add_odometry(OdometrySample(3 * 10**9, np.zeros(3), np.array([0, 0, 0, 1.0])))
     assert g.counters["dropped/bearing_before_first_keyframe"] == 1
+
+
+def test_a_step_uses_the_message_covariance_only_when_both_ends_are_positive_definite():
+    """Each keyframe's message covariance is checked as the end of one step and again as the
+    start of the next (answered from memory the second time): a bad one spoils both steps."""
+    counters = Counters("test")
+    odometry = OdometryInput(GraphConfig(use_odom_covariance=True), counters)
+    good = [np.diag(np.full(6, 0.01 * (i + 1))) for i in range(6)]
+    bad = np.diag([0.05, 0.05, -1.0, 0.05, 0.05, 0.05])  # not positive definite
+    covariances = [good[0], good[1], bad, good[3], good[4], good[5]]
+    last = None
+    paths = []
+    for i, cov in enumerate(covariances):
+        o = OdometrySample(
+            stamp_ns=i * 10**9,
+            position=np.array([float(i), 0.0, 0.0]),
+            orientation=np.array([0.0, 0.0, 0.0, 1.0]),
+            covariance=cov,
+        )
+        pose = odometry.accept(o)
+        kf = Keyframe(i, o.stamp_ns, pose, np.array(o.covariance, dtype=float))
+        before = counters.snapshot()
+        odometry.keyframe_factors(last, kf, o, pose)
+        after = counters.snapshot()
+        paths += [name.split("/")[1] for name in after if after[name] != before.get(name, 0)]
+        last = kf
+    assert paths == [
+        "message_covariance",  # 0 -> 1
+        "parameter_noise",  # 1 -> 2 (bad end)
+        "parameter_noise",  # 2 -> 3 (bad start)
+        "message_covariance",  # 3 -> 4
+        "message_covariance",  # 4 -> 5
+    ]

@@ -2,7 +2,15 @@
 
 import numpy as np
 
-from wifi_graph_node.initialisation import Rays, angular_spread, strongest_rssi_start, triangulate
+from wifi_graph_node.initialisation import (
+    Rays,
+    Triangulation,
+    angular_spread,
+    explains,
+    fuse_with_map,
+    strongest_rssi_start,
+    triangulate,
+)
 
 AP = np.array([6.0, 4.0])
 
@@ -54,3 +62,23 @@ def test_spread_and_rssi_start():
     )
     assert np.allclose(start, [5.0, 3.1])
     assert strongest_rssi_start(origins, np.zeros(3), np.array([])) is None
+
+
+def test_a_map_position_is_explained_only_by_rays_that_pin_it():
+    rays = _rays(_line(40), 5.0, 0.2, seed=1)
+    assert explains(rays, AP, 8, 0.35, 1.5)
+    assert not explains(rays, AP + np.array([3.0, 0.0]), 8, 0.35, 1.5)
+    # a pencil of rays from afar fits a point 3 m further along it as well: it tells nothing
+    far = _rays(_line(20, (0.0, -40.0), (1.0, -40.0)), 1.0)
+    behind = AP + 3.0 * (AP - far.origins.mean(axis=0)) / np.linalg.norm(AP - far.origins[0])
+    assert not explains(far, AP, 8, 0.35, 1.5) and not explains(far, behind, 8, 0.35, 1.5)
+
+
+def test_a_map_and_a_triangulation_fuse_or_disagree():
+    found = Triangulation(AP, np.eye(2) * 0.25, np.arange(10))
+    # a map 2 m off with std 1 m, rays good to 0.5 m: they agree, and the fused position is
+    # 4/5 of the way to the rays' (information 4 against 1)
+    fused = fuse_with_map(found, AP + np.array([2.0, 0.0]), np.eye(2))
+    assert fused is not None and np.allclose(fused, AP + np.array([0.4, 0.0]))
+    # the same map said to be good to 0.1 m: the two cannot both be right
+    assert fuse_with_map(found, AP + np.array([2.0, 0.0]), np.eye(2) * 0.01) is None

@@ -3,11 +3,16 @@
 import gtsam
 import numpy as np
 import pytest
+import yaml
 
 from tests.graph.world import make_world
+from tests.uwb.labyrinth import write_labyrinth
+from wais_ros.core.bags.io import read_messages
 from wais_ros.core.errors import ConfigError
+from wais_ros.core.messages import odometry_from_msg
 from wais_ros.core.uwb import UwbRangeMeasurement
 from wais_ros.tools.evaluation.trajectory import trajectory_errors
+from wais_ros.tools.pipeline import run_pipeline
 from wifi_graph_node.batch import batch_optimum
 from wifi_graph_node.config import GraphConfig
 from wifi_graph_node.graph import WifiGraph
@@ -124,6 +129,49 @@ def test_a_range_scale_error_is_estimated_when_asked(world):
         runs[scale] = (trajectory_errors(_feed(g, world, ranges, False), world.truth), g)
     assert runs[True][1].range_scale() == pytest.approx(0.05, abs=0.01)
     assert runs[True][0]["ate_median_m"] < runs[False][0]["ate_median_m"]
+    # it started once the surveyed ranges' spread showed it, and its bias chain started again
+    assert runs[True][1]._ranges.calibration.scale_started
+
+
+def test_against_mapped_anchors_the_odometrys_length_observes_the_range_scale():
+    """Mapped anchors are placed by the same ranges, so only the odometry gives the map a
+    length to read a scale against (here exact, and the ranges 3% long)."""
+    world = make_world(seed=3, duration_s=150.0, yaw_bias_deg_per_min=4.0)
+    ranges = _ranges(world, bias=0.2, scale=0.03, outliers=0.03)
+    runs = {}
+    for scale in (True, False):
+        g = WifiGraph(_config(world, uwb_anchor_height=1.0, uwb_range_scale=scale))
+        runs[scale] = (trajectory_errors(_feed(g, world, ranges, False), world.truth), g)
+        assert g.counters["anchors_multilaterated"] == len(ANCHORS)
+    # measured: 1.4%, started after the anchors; SE(2) ATE 0.30 -> 0.24 m
+    assert 0.005 < runs[True][1].range_scale() < 0.04 and runs[False][1].range_scale() == 0.0
+    assert runs[True][0]["ate_se2_median_m"] < runs[False][0]["ate_se2_median_m"]
+
+
+def test_ranges_spread_too_little_to_tell_a_scale_from_the_bias_leave_it_unstarted(tmp_path):
+    """libRSF's Labyrinth, ranges alone to its surveyed anchors (0.2-3.4 m): a scale there
+    took the track 26.6 m off (scale -1 and the bias at the mean range fit any path)."""
+    bag = tmp_path / "labyrinth"
+    anchors, truth = write_labyrinth(bag, wheels=False)
+    tracks = {}
+    for scale in (True, False):
+        graph = {
+            "anchors": anchors,
+            "keyframe_interval": 0.25,
+            "bearing_delay": 0.3,
+            "fixed_lag": 0.0,
+            "initial_pose_sigma": [10.0, 10.0, 0.01, 0.01, 0.01, 3.0],
+            "uwb_range_scale": scale,
+        }
+        params = tmp_path / f"params-{scale}.yaml"
+        params.write_text(yaml.safe_dump({"wifi_graph_node": {"ros__parameters": graph}}))
+        run = tmp_path / f"run-{scale}"
+        run_pipeline(bag, params, run, progress=False, batch=False)
+        tracks[scale] = [odometry_from_msg(m.msg) for m in read_messages(run, ["/wais/odometry"])]
+    assert [o.position.tolist() for o in tracks[True]] == [
+        o.position.tolist() for o in tracks[False]
+    ]
+    assert trajectory_errors(tracks[True], truth)["ate_median_m"] < 0.4
 
 
 def test_ranges_beside_bearings_and_a_fixed_lag_that_forgets(world):

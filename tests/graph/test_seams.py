@@ -17,7 +17,7 @@ from wifi_graph_node.batch import batch_optimum
 from wifi_graph_node.config import GraphConfig
 from wifi_graph_node.factor_log import FactorLog
 from wifi_graph_node.graph import WifiGraph
-from wifi_graph_node.keyframes import Keyframe, pose_key
+from wifi_graph_node.keyframes import Keyframe, Keyframes, pose_key
 from wifi_graph_node.landmarks import Landmark, LandmarkKind, LandmarkRegistry
 from wifi_graph_node.measurement import GraphParts, KeyframeStep
 from wifi_graph_node.smoother import FixedLagSmoother, WholeGraphSmoother, isam2_params
@@ -194,10 +194,11 @@ def test_the_landmark_life_cycle_keeps_keys_and_initial_values_in_step():
     assert ap.key is None and registry.live_keys() == []
 
 
-def _frames(stamps_s: list[float]) -> list[Keyframe]:
-    return [
-        Keyframe(i, round(s * 1e9), gtsam.Pose3(), np.zeros((6, 6))) for i, s in enumerate(stamps_s)
-    ]
+def _frames(stamps_s: list[float]) -> Keyframes:
+    frames = Keyframes()
+    for i, s in enumerate(stamps_s):
+        frames.append(Keyframe(i, round(s * 1e9), gtsam.Pose3(), np.zeros((6, 6))))
+    return frames
 
 
 def test_each_smoother_carries_its_window_policy():

@@ -128,8 +128,9 @@ def test_rx_chains_reads_the_antennas_from_cores_with_a_gap():
 
 
 @pytest.mark.parametrize("ap", list(mutrack.APS))
-def test_shipped_dataset_config_is_the_evaluated_one(ap):
+def test_shipped_dataset_config_is_the_evaluated_one(ap, tmp_path, monkeypatch):
     path = CONFIGS / f"{ap}.yaml"
+    monkeypatch.chdir(tmp_path)  # its compensation files are found from any working folder
     processing = load_config(ProcessingConfig, path, "processing_node")
     evaluated = mutrack.mutrack_config(mutrack.ANTENNA_SLOTS)
     for name in ("rx_position", "rx_chains", "search_min_deg", "search_max_deg"):
@@ -137,7 +138,7 @@ def test_shipped_dataset_config_is_the_evaluated_one(ap):
     assert processing.min_confidence == evaluated.min_confidence
     assert processing.algo == "ula_tof"  # the better of bench.mutrack's two with these offsets
     csi = load_config(CsiConfig, path, "csi_node")
-    phasors = load_compensation_dir(str(CONFIGS / "compensation"), 3)[(csi.rx_id, 6)]
+    phasors = load_compensation_dir(processing.compensation_dir, 3)[(csi.rx_id, 6)]
     expected = mutrack.authors_phasors(ROOT, ap, mutrack.AUTHORS_SIGN, mutrack.CORES)
     np.testing.assert_allclose(phasors, expected, atol=1e-12)
 

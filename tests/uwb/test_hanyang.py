@@ -57,6 +57,9 @@ def test_the_ingest_writes_ranges_truth_and_params(tmp_path: Path) -> None:
     anchors = parse_anchors(uwb["anchors"])
     np.testing.assert_allclose(anchors["A12"], [0.69, 0.87, 0.5])
     assert uwb["tag_pose"][2] == TAG_HEIGHT_M
+    # the graph gets the same survey (as wais sim gives it): it fuses the same ranges
+    graph = read_params_file(tmp_path / "bag" / "params.yaml", "wifi_graph_node")
+    assert graph["anchors"] == uwb["anchors"] and graph["tag_pose"] == uwb["tag_pose"]
     first = range_from_msg(next(iter(read_messages(tmp_path / "bag", ["/uwb/range"]))).msg)
     assert first.stamp_ns == data.ranges[0].stamp_ns
     np.testing.assert_allclose(first.anchor_position, anchors[first.anchor_id])

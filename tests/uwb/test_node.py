@@ -1,25 +1,19 @@
 """uwb_node as a process: a DecaRanging log and a recording replayed, start-up errors."""
 
-import signal
 import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
 from rf_msgs.msg import UwbCir, UwbRange
 
+from tests.node_process import BIN, Listener, start_node, stop_node, subscriber_node
 from tests.uwb.shared import log_path
 from uwb_node.decaranging import LogCir, LogRange, open_log, read_log
 from wais_ros.core.bags.io import read_messages
 from wais_ros.core.counters import Counters
-from wais_ros.core.ros.qos import STREAM
 from wais_ros.core.uwb import cir_from_msg, range_from_msg
 
-BIN = Path(sys.executable).parent
 N_RANGES = 126  # log 1
 #: replay speed: a pass of log 1 (129 s) takes 6.4 s, and the second pass is seen whole
 RATE = 20.0
@@ -27,57 +21,29 @@ RATE = 20.0
 
 @pytest.fixture(scope="module")
 def ros_node():
-    rclpy.init()
-    node = rclpy.create_node("uwb_test_subscriber")
-    yield node
-    node.destroy_node()
-    rclpy.shutdown()
+    with subscriber_node("uwb_test_subscriber") as node:
+        yield node
 
 
-class _Listener:
+class _Listener(Listener):
     """Collects the CIRs, ranges (with their arrival times) and diagnostics of one node run."""
 
     def __init__(self, node, prefix: str) -> None:
-        self.node, self.cirs, self.ranges, self.diagnostics = node, [], [], []
+        super().__init__(node)
+        self.cirs: list = []
+        self.ranges: list = []
         self.arrivals: list[float] = []
-        self.subs = [
-            node.create_subscription(UwbCir, f"{prefix}/cir", self.cirs.append, STREAM),
-            node.create_subscription(UwbRange, f"{prefix}/range", self._on_range, STREAM),
-            node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 10),
-        ]
+        self.subscribe(UwbCir, f"{prefix}/cir", self.cirs.append)
+        self.subscribe(UwbRange, f"{prefix}/range", self._on_range)
 
     def _on_range(self, msg) -> None:
         self.ranges.append(msg)
         self.arrivals.append(time.monotonic())
 
-    def spin_until(self, done, timeout: float) -> None:
-        deadline = time.monotonic() + timeout
-        while not done() and time.monotonic() < deadline:
-            rclpy.spin_once(self.node, timeout_sec=0.05)
-
-    def counted(self) -> dict[str, str]:
-        statuses = [s for d in self.diagnostics for s in d.status if s.name.startswith("uwb_node")]
-        return {v.key: v.value for v in statuses[-1].values} if statuses else {}
-
-    def close(self) -> None:
-        for sub in self.subs:
-            self.node.destroy_subscription(sub)
-
 
 def _start(prefix: str, **params) -> subprocess.Popen:
-    args = [str(BIN / "uwb_node"), "--ros-args"]
     params |= {"cir_topic": f"{prefix}/cir", "range_topic": f"{prefix}/range"}
-    for name, value in params.items():
-        args += ["-p", f"{name}:={value}"]
-    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def _stop(proc: subprocess.Popen) -> str:
-    proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=30)
-    assert proc.returncode == 0, out
-    assert "Traceback" not in out
-    return out
+    return start_node("uwb_node", [], **params)
 
 
 def _replay(ros_node, prefix: str, **params) -> _Listener:
@@ -86,9 +52,9 @@ def _replay(ros_node, prefix: str, **params) -> _Listener:
     proc = _start(prefix, rate=RATE, loop=True, **params)
     try:
         listener.spin_until(lambda: len(listener.ranges) >= 2 * N_RANGES, 60)
-        listener.spin_until(lambda: "range" in listener.counted(), 5)
+        listener.spin_until(lambda: "range" in listener.counted("uwb_node"), 5)
     finally:
-        _stop(proc)
+        stop_node(proc)
         listener.close()
     return listener
 
@@ -122,7 +88,7 @@ def test_a_decaranging_log_is_published_with_its_paths(ros_node):
     assert 120 < recorded_s < 140
     took = listener.arrivals[at + N_RANGES - 1] - listener.arrivals[at]
     assert took == pytest.approx(recorded_s / RATE, rel=0.25)
-    counts = listener.counted()
+    counts = listener.counted("uwb_node")
     assert int(counts["range"]) >= N_RANGES and int(counts["dropped/bad_header"]) >= 1
 
 

@@ -7,7 +7,7 @@ into the same dataclass. One params file therefore serves both paths.
 """
 
 import dataclasses
-import difflib
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar, cast
@@ -25,15 +25,22 @@ _DESCRIPTION = "description"
 
 
 _ITEM = "item"
+_FILE_RELATIVE = "file_relative"
 
 
-def param(default: Any, description: str, item: type | None = None) -> Any:
+def param(
+    default: Any, description: str, item: type | None = None, file_relative: bool = False
+) -> Any:
     """A dataclass field that is a node parameter with a default and a one-line description.
 
     List parameters name their item type (``item=float``) so that an empty default still
-    declares a typed ROS parameter.
+    declares a typed ROS parameter. A ``file_relative`` parameter is a path that a params file
+    gives relative to its own folder (a dataset config and its files travel together: from a
+    clone or installed in share/wais_ros); given with ``-p``, relative to the working folder.
     """
-    metadata: dict[str, str | type] = {_DESCRIPTION: description}
+    metadata: dict[str, str | type | bool] = {_DESCRIPTION: description}
+    if file_relative:
+        metadata[_FILE_RELATIVE] = True
     if isinstance(default, list):
         if item is None:
             raise TypeError("list parameters need item=")
@@ -51,6 +58,7 @@ class ParameterSpec:
     kind: type
     description: str
     item: type | None = None
+    file_relative: bool = False
 
 
 def parameter_specs(cls: type) -> list[ParameterSpec]:
@@ -60,7 +68,12 @@ def parameter_specs(cls: type) -> list[ParameterSpec]:
         default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
         specs.append(
             ParameterSpec(
-                f.name, default, type(default), f.metadata[_DESCRIPTION], f.metadata.get(_ITEM)
+                f.name,
+                default,
+                type(default),
+                f.metadata[_DESCRIPTION],
+                f.metadata.get(_ITEM),
+                f.metadata.get(_FILE_RELATIVE, False),
             )
         )
     return specs
@@ -98,8 +111,12 @@ def config_from_mapping(cls: type[T], values: Mapping[str, Any]) -> T:
 
 
 def _with_suggestion(name: str, known: list[str]) -> str:
-    close = difflib.get_close_matches(name, known, n=1)
-    return f"{name} (did you mean {close[0]}?)" if close else name
+    """``name``, with the known parameter it misspells: the fewest edits away (:func:`_edits`,
+    the distance section names are checked with), at most a third of its length."""
+    scored = sorted((_edits(name, k, 1), k) for k in known)
+    if scored and scored[0][0] <= max(1, len(name) // 3):
+        return f"{name} (did you mean {scored[0][1]}?)"
+    return name
 
 
 def _edits(a: str, b: str, substitution: int) -> int:
@@ -157,7 +174,20 @@ def _check_sections(path: str | Path, document: Mapping[Any, Any]) -> None:
             )
 
 
-def _yaml_problem(exc: yaml.YAMLError) -> str:
+class YamlLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, reading ``1e9`` and ``1.5e3`` as numbers (YAML 1.1 wants a dot and
+    a signed exponent: ``1.0e+9``), as rcl reads a params file and YAML 1.2 reads any file:
+    else ``wais run`` and ``wais sim`` refuse a value the live nodes take."""
+
+
+YamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def yaml_problem(exc: yaml.YAMLError) -> str:
     """PyYAML's error in one line: what is wrong and where (its text spans several lines)."""
     mark = getattr(exc, "problem_mark", None)
     problem = getattr(exc, "problem", None) or " ".join(str(exc).split())
@@ -169,13 +199,13 @@ def _yaml_problem(exc: yaml.YAMLError) -> str:
 def _params_document(path: Path) -> dict[Any, Any]:
     """The parsed params file: a mapping of sections, or a ConfigError saying why not."""
     try:
-        document = yaml.safe_load(path.read_text()) or {}
+        document = yaml.load(path.read_text(), Loader=YamlLoader) or {}
     except FileNotFoundError:
         raise ConfigError(f"params file not found: {path}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"cannot read params file {path}: {exc}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"params file {path} is not valid YAML: {_yaml_problem(exc)}") from None
+        raise ConfigError(f"params file {path} is not valid YAML: {yaml_problem(exc)}") from None
     if not isinstance(document, dict):
         raise ConfigError(f"params file {path} must map node names to ros__parameters")
     _check_sections(path, document)
@@ -184,8 +214,18 @@ def _params_document(path: Path) -> dict[Any, Any]:
 
 def check_params_file(path: str | Path) -> None:
     """The checks :func:`read_params_file` makes of the whole file, for a node that rclpy gave
-    it to: the same ConfigError on both paths."""
-    _params_document(Path(path))
+    it to (the same ConfigError on both paths), and what rcl's own parser refuses: a YAML alias
+    (``wais run`` reads one, as older ``wais sim`` params files hold them; nodes cannot)."""
+    path = Path(path)
+    _params_document(path)
+    events = yaml.parse(path.read_text())
+    alias = next((e for e in events if isinstance(e, yaml.AliasEvent)), None)
+    if alias is not None:
+        line = f", line {alias.start_mark.line + 1}" if alias.start_mark else ""
+        raise ConfigError(
+            f"params file {path} uses a YAML alias (*{alias.anchor}{line}): ROS 2 nodes cannot "
+            "read one; write the value out"
+        )
 
 
 def read_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
@@ -205,6 +245,24 @@ def read_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
     return merged
 
 
+def paths_beside_files(
+    cls: type, files: list[str | Path], node_name: str, values: Mapping[str, Any]
+) -> dict[str, str]:
+    """The ``file_relative`` parameters of ``cls`` among ``values`` that one of the params
+    ``files`` gives as a relative path (the last file that sets one wins, as in ROS), taken
+    from that file's folder; a value no file gives as it stands (a ``-p``) is left out."""
+    resolved: dict[str, str] = {}
+    for file in files:
+        given = read_params_file(file, node_name)
+        for spec in parameter_specs(cls):
+            value = given.get(spec.name)
+            if spec.file_relative and isinstance(value, str) and value == values.get(spec.name):
+                resolved.pop(spec.name, None)
+                if value and not Path(value).is_absolute():
+                    resolved[spec.name] = str(Path(file).resolve().parent / value)
+    return resolved
+
+
 def write_params_with(base: str | Path, out: str | Path, node_name: str, **values: Any) -> Path:
     """A copy of the params file ``base`` at ``out`` with ``values`` set for one node."""
     document = yaml.safe_load(Path(base).read_text()) or {}
@@ -218,4 +276,6 @@ def load_config(cls: type[T], params_file: str | Path | None, node_name: str) ->
     """A node's config from a params file (defaults where the file is silent or absent)."""
     if params_file is None:
         return cls()
-    return config_from_mapping(cls, read_params_file(params_file, node_name))
+    values = read_params_file(params_file, node_name)
+    values |= paths_beside_files(cls, [params_file], node_name, values)
+    return config_from_mapping(cls, values)

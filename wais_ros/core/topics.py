@@ -41,6 +41,9 @@ UWB_CIR = "uwb/cir"
 UWB_RANGE = "uwb/range"
 #: the UWB tag's tracked pose (``nav_msgs/Odometry`` in ``map``), uwb_node
 UWB_POSE = "uwb/pose"
+#: the same tag fixed-lag smoothed (``nav_msgs/Odometry`` in ``map``), uwb_node with
+#: ``track_smooth_lag_s`` > 0: each pose ``lag`` to ``2 lag`` behind the newest range
+UWB_POSE_SMOOTHED = "uwb/pose_smoothed"
 #: the walls mapped from UWB reflections (``rf_msgs/WallMap``)
 UWB_WALLS = "uwb/walls"
 #: the true reflecting walls of a simulation (``rf_msgs/WallMap``)
@@ -81,6 +84,7 @@ class Root:
     UWB_CIR = absolute(UWB_CIR)
     UWB_RANGE = absolute(UWB_RANGE)
     UWB_POSE = absolute(UWB_POSE)
+    UWB_POSE_SMOOTHED = absolute(UWB_POSE_SMOOTHED)
     UWB_WALLS = absolute(UWB_WALLS)
     GROUND_TRUTH_WALLS = absolute(GROUND_TRUTH_WALLS)
     TF = TF

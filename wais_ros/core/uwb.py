@@ -19,6 +19,8 @@ UWB_CIR = "rf_msgs/msg/UwbCir"
 UWB_RANGE = "rf_msgs/msg/UwbRange"
 #: an anchor whose position is unknown (to be estimated)
 UNKNOWN_POSITION = np.full(3, np.nan)
+#: metres from the map origin: an anchor further out is a bad value, not a place
+MAX_COORDINATE_M = 1.0e6
 
 
 @dataclass
@@ -120,7 +122,8 @@ def range_from_msg(msg: Any) -> UwbRangeMeasurement:
 def parse_anchors(entries: list[str]) -> dict[str, np.ndarray]:
     """The ``anchors`` parameter (``"ID=x,y,z"`` each, map frame, metres) as ID -> position.
 
-    ConfigError naming the entry when one is malformed or an ID repeats.
+    ConfigError naming the entry when one is malformed, not finite, beyond ``MAX_COORDINATE_M``
+    (the one check of uwb_node and wifi_graph_node, both at start-up), or when an ID repeats.
     """
     anchors: dict[str, np.ndarray] = {}
     for entry in entries:
@@ -132,6 +135,10 @@ def parse_anchors(entries: list[str]) -> dict[str, np.ndarray]:
             position = np.zeros(0)
         if not sep or not name or position.shape != (3,) or not np.all(np.isfinite(position)):
             raise ConfigError(f"anchors: {entry!r} is not 'ID=x,y,z' (metres)")
+        if np.any(np.abs(position) > MAX_COORDINATE_M):
+            raise ConfigError(
+                f"anchors: {entry!r} is more than {MAX_COORDINATE_M:g} m from the map origin"
+            )
         if name in anchors:
             raise ConfigError(f"anchors: {name!r} is given twice")
         anchors[name] = position

@@ -11,6 +11,7 @@ import shutil
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +27,7 @@ from wais_ros.tools.evaluation.plots import (
     scenario_walls,
 )
 from wais_ros.tools.evaluation.report import evaluate, read_reference, read_run
-from wais_ros.tools.pipeline import estimate_bearings, run_pipeline
+from wais_ros.tools.pipeline import RunSummary, estimate_bearings, run_pipeline
 
 #: Bearing algorithms compared on the same CSI: (label, algo, calibrated).
 ALGORITHMS = [
@@ -38,12 +39,16 @@ ALGORITHMS = [
 ]
 
 
+#: a bearing algorithm's row: its label, its errors (deg), its CPU per bearing (ms)
+BearingRow = tuple[str, np.ndarray, float | None]
+
+
 def _step(text: str) -> float:
     print(f"\n== {text}", flush=True)
     return time.perf_counter()
 
 
-def _call(argv: list[str]) -> None:
+def _call(argv: list[object]) -> None:
     status = wais([str(a) for a in argv])
     if status:
         raise WaisError(f"`wais {' '.join(map(str, argv))}` failed (exit {status})")
@@ -67,7 +72,7 @@ def demo(
     compensation, run_dir, plots = out_dir / "compensation", out_dir / "run", out_dir / "plots"
 
     _step("1/5 simulating the office (22 min of VIO, 5 APs, uncalibrated radio)")
-    shorter = [] if duration_s is None else ["--duration", duration_s]
+    shorter: list[object] = [] if duration_s is None else ["--duration", duration_s]
     _call(["sim", "--scenario", "office", "--seed", seed, "--out", office, *shorter])
     _step("2/5 simulating the calibration run and calibrating the radio")
     _call(["sim", "--scenario", "calibration", "--seed", seed, "--out", calibration])
@@ -89,7 +94,7 @@ def demo(
     _step(f"4/5 bearing algorithms on the same CSI (first {bearing_window_s:.0f} s)")
     calibrated = load_config(ProcessingConfig, params, "processing_node")
     errors: dict[str, np.ndarray] = {}
-    bearing_rows = []
+    bearing_rows: list[BearingRow] = []
     for label, algo, with_compensation in ALGORITHMS:
         config = replace(
             calibrated,
@@ -167,13 +172,23 @@ def _uwb_room(out_dir: Path, plots: Path, seed: int) -> None:
     walls = wall_errors(mapped, true_walls)
     plot_uwb_track(plots / "uwb_track.png", tracked, truth, tag_pose, true_walls, mapped, anchors)
     print(
-        f"\nUWB ROOM (paper IV-B): tag track median {100 * ate['uwb_ate_median_m']:.1f} cm "
+        f"\nUWB ROOM (paper IV-B): tag track median {_cm(ate['uwb_ate_median_m'])} cm "
         f"(paper < 15 cm); walls {walls['walls_found']}/{walls['walls_true']} mapped, median "
         f"{100 * (walls['wall_error_median_m'] or float('nan')):.1f} cm off (paper < 2 m)"
     )
 
 
-def _print_table(figures, bearing_rows, summary, cores, peak_rss_mb) -> None:
+def _cm(metres: float | None) -> str:
+    return "n/a" if metres is None else f"{100 * metres:.1f}"
+
+
+def _print_table(
+    figures: dict[str, Any],
+    bearing_rows: list[BearingRow],
+    summary: RunSummary,
+    cores: float,
+    peak_rss_mb: float,
+) -> None:
     f = figures.get
     rows = [
         ("TRAJECTORY (office, real time = /wais/odometry)", "", ""),

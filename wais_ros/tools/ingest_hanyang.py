@@ -6,13 +6,15 @@ range from each of 4 anchors at ~10 Hz; ``trajectory.csv`` the RTK ground truth 
 heading in degrees) in the anchors' local frame. Written: ``/uwb/range`` (anchor ``A<id>``,
 tag ``T0``, the anchor's surveyed position from its file), ``/ground_truth`` (``base_link`` in
 ``map``: the RTK antenna, z as measured) and ``BAG/params.yaml`` with the anchors as uwb_node's
-``anchors`` and the tag ``TAG_HEIGHT_M`` above ``base_link`` (the dataset's static runs hold the
-tag 1.0 m up; its RTK z only varies by the ground's slope).
+and wifi_graph_node's ``anchors`` and the tag ``TAG_HEIGHT_M`` above ``base_link`` as their
+``tag_pose`` (the dataset's static runs hold the tag 1.0 m up; its RTK z only varies by the
+ground's slope).
 """
 
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -135,7 +137,9 @@ def ingest_hanyang(
     the ingest's notes (rows left out)."""
     data = read_hanyang(folder)
     kit = RosbagsKit()
-    events = [(g.stamp_ns, 0, "/ground_truth", g) for g in data.truth]
+    events: list[tuple[int, int, str, Any]] = [
+        (g.stamp_ns, 0, "/ground_truth", g) for g in data.truth
+    ]
     events += [(r.stamp_ns, 1, "/uwb/range", r) for r in data.ranges]
     events.sort(key=lambda e: e[:2])
     with BagWriter(out, storage=storage) as writer:
@@ -146,10 +150,12 @@ def ingest_hanyang(
                 writer.write(topic, ODOMETRY, stamp, odometry_msg(kit, item))
         counts = dict(writer.counts)
     tag_pose = [0.0, 0.0, TAG_HEIGHT_M, 0.0, 0.0, 0.0]
+    # the survey (the anchors, the tag's mounting) for both nodes that fuse the ranges, as
+    # wais sim gives it
+    survey = {"anchors": anchor_parameter(data.anchors), "tag_pose": tag_pose}
     params = {
-        "uwb_node": {
-            "ros__parameters": {"anchors": anchor_parameter(data.anchors), "tag_pose": tag_pose}
-        }
+        "uwb_node": {"ros__parameters": dict(survey)},
+        "wifi_graph_node": {"ros__parameters": dict(survey)},
     }
     head = (
         f"# Parameters for the Hanyang UWB case {Path(folder).name} (wais ingest --format "

@@ -16,6 +16,7 @@ graph).
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -165,7 +166,7 @@ def ingest_librsf(
     checks = RowChecks()
     odometry, ranges, truth = read_librsf(source, checks)
     kit = RosbagsKit()
-    events = [(o.stamp_ns, 0, "/odom", o) for o in odometry]
+    events: list[tuple[int, int, str, Any]] = [(o.stamp_ns, 0, "/odom", o) for o in odometry]
     events += [(g.stamp_ns, 1, "/ground_truth", g) for g in truth]
     events += [(r.stamp_ns, 2, "/uwb/range", r) for r in ranges]
     events.sort(key=lambda e: e[:2])

@@ -20,6 +20,7 @@ import math
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -198,7 +199,9 @@ def ingest_plaza(
     checks = RowChecks()
     data = read_plaza(prefix, checks)
     kit = RosbagsKit()
-    events = [(o.stamp_ns, 0, "/odom", o) for o in _odometry(data, checks)]
+    events: list[tuple[int, int, str, Any]] = [
+        (o.stamp_ns, 0, "/odom", o) for o in _odometry(data, checks)
+    ]
     events += [(g.stamp_ns, 1, "/ground_truth", g) for g in _ground_truth(data, checks)]
     ranges, unknown = _ranges(data, checks)
     events += [(r.stamp_ns, 2, "/uwb/range", r) for r in ranges]

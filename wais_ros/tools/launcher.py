@@ -21,7 +21,7 @@ from pathlib import Path
 
 from ament_index_python.packages import get_package_prefix
 
-from wais_ros.core.config import parameter_specs, read_params_file
+from wais_ros.core.config import check_params_file, parameter_specs, read_params_file
 from wais_ros.core.counters import ReportingConfig
 from wais_ros.core.errors import WaisError
 from wais_ros.tools.resources import ResourceSampler
@@ -125,7 +125,7 @@ def node_commands(
     return {name: [str(bin_dir / name), *tail] for name in nodes}
 
 
-def _stop(procs: dict[str, subprocess.Popen], log: Callable[[str], None]) -> None:
+def _stop(procs: dict[str, subprocess.Popen[bytes]], log: Callable[[str], None]) -> None:
     for proc in procs.values():
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
@@ -157,8 +157,9 @@ def launch(
     unknown = [n for n in nodes if n not in NODES]
     if unknown:
         raise WaisError(f"unknown node(s): {', '.join(unknown)} (known: {', '.join(NODES)})")
+    check_params_file(params)  # a clear error now rather than a dead node later
     for name in nodes:
-        read_params_file(params, name)  # a clear error now rather than a dead node later
+        read_params_file(params, name)
     commands = node_commands(params, nodes, composed, ros_args or [])
     stopping = False
 
@@ -190,7 +191,7 @@ def launch(
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-        if sampler is not None:
+        if sampler is not None and resources:
             sampler.trace.save(resources)
     # A node ended by the SIGINT it was sent (before it had set up its own handling) stopped
     # as asked.

@@ -7,6 +7,7 @@ left behind to pass for a result (a JSON cut in half, a truncated PNG, a run's s
 import os
 import shutil
 from collections.abc import Callable
+from contextlib import suppress
 from pathlib import Path
 from typing import Any
 
@@ -25,8 +26,9 @@ def output_dir(path: str | Path, what: str) -> Path:
     return path
 
 
-def write_output(path: str | Path, write: Callable[[Path], None], what: str) -> None:
-    """Call ``write(tmp)`` and rename ``tmp`` to ``path``; WaisError (and no file) on failure.
+def write_output(path: str | Path, write: Callable[[Path], object], what: str) -> None:
+    """Call ``write(tmp)`` (what it returns is not used) and rename ``tmp`` to ``path``;
+    WaisError (and no file) on failure.
 
     A device or pipe (``/dev/stdout``, ``/dev/full``) is written in place, not replaced.
     """
@@ -38,8 +40,9 @@ def write_output(path: str | Path, write: Callable[[Path], None], what: str) -> 
         if not in_place:
             os.replace(target, path)
     except OSError as exc:
-        if not in_place:
-            target.unlink(missing_ok=True)
+        if not in_place:  # (one inside a file was never made: nothing to remove)
+            with suppress(FileNotFoundError, NotADirectoryError):
+                target.unlink()
         raise WaisError(f"cannot write {what} {path}: {exc.strerror or exc}") from None
 
 
@@ -48,11 +51,19 @@ def write_text_output(path: str | Path, text: str, what: str) -> None:
     write_output(path, lambda target: target.write_text(text), what)
 
 
+class _NoAliases(yaml.SafeDumper):
+    """Values written out where they repeat (``anchors`` of two nodes): rcl's YAML parser
+    refuses aliases, and the nodes would not start."""
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
 def write_params_output(recording: Path, path: Path, head: str, params: dict[str, Any]) -> None:
     """Write the params file a recording needs (``head`` comments, then the YAML) whole or not
     at all; when it cannot be, the recording goes too (without its anchors or radio it would
     pass for complete) and a WaisError says why."""
-    text = head + yaml.safe_dump(params, sort_keys=False, default_flow_style=None)
+    text = head + yaml.dump(params, Dumper=_NoAliases, sort_keys=False, default_flow_style=None)
     try:
         write_text_output(path, text, "params file")
     except WaisError:

@@ -20,6 +20,7 @@ from wais_ros.core import topics
 from wais_ros.core.bags.io import BagWriter, read_messages, recording_fingerprint, topics_of
 from wais_ros.core.bags.kit import RosbagsKit
 from wais_ros.core.config import load_config
+from wais_ros.core.counters import Counters
 from wais_ros.core.errors import WaisError
 from wais_ros.core.measurements import BearingMeasurement, CsiFrame, OdometrySample
 from wais_ros.core.messages import (
@@ -74,6 +75,9 @@ class RunSummary:
     counters: dict[str, dict[str, int]] = field(default_factory=dict)
     #: the input recording's :func:`recording_fingerprint` (wais eval checks its reference)
     input_fingerprint: str = ""
+    #: the robot placed by UWB ranges alone (no odometry read): wais eval reports no
+    #: orientation error, as nothing observed the yaw
+    range_only: bool = False
 
     @property
     def speedup(self) -> float:
@@ -92,7 +96,7 @@ class _Outputs:
         quality = bearing_quality_msg(self.kit, b)
         self.writer.write(Root.BEARING_QUALITY, "rf_msgs/msg/BearingQuality", b.stamp_ns, quality)
 
-    def corrected(self, graph: WifiGraph, corrected, stamp_ns: int) -> None:
+    def corrected(self, graph: WifiGraph, corrected: OdometrySample, stamp_ns: int) -> None:
         self.writer.write(
             Root.WAIS_ODOMETRY, "nav_msgs/msg/Odometry", stamp_ns, odometry_msg(self.kit, corrected)
         )
@@ -285,18 +289,20 @@ def run_pipeline(
         chain.walk = RandomWalkOdometry(graph_config) if range_only else None
         summary = chain.summary
         summary.bearings_from = bearing_input
+        summary.range_only = range_only
         uwb = UwbChain(params, bag, writer) if has_uwb else None
         uwb_topics = uwb.topics if uwb is not None else []
         odometry = [] if range_only else [odom_topic]
         wanted = [t for t in (bearing_input, *odometry, *uwb_topics) if t in available]
-        messages = read_messages(bag, wanted)
+        damaged = Counters("recording")  # messages whose bytes do not deserialise
+        messages = read_messages(bag, wanted, damaged)
         for m in tqdm(messages, desc="wais run", unit="msg", disable=not progress):
             first = m.stamp_ns if first is None else first
             last = m.stamp_ns
             chain.flush_if_due(m.stamp_ns)
             if m.topic == odom_topic:
                 chain.odometry(m.msg)
-            elif m.topic in uwb_topics:
+            elif uwb is not None and m.topic in uwb_topics:
                 chain.uwb_range(uwb.message(m.topic, m.msg))
             elif m.topic == csi_topic:
                 chain.csi(m.msg)
@@ -317,6 +323,8 @@ def run_pipeline(
         "processing_node": estimator.counters.snapshot(),
         "wifi_graph_node": graph.counters.snapshot(),
     }
+    if damaged.snapshot():
+        summary.counters["recording"] = damaged.snapshot()
     if uwb is not None:
         summary.uwb_ranges = uwb.ranges
         summary.counters["uwb_node"] = uwb.ingest.snapshot()

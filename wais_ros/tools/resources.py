@@ -83,10 +83,11 @@ class ResourceSampler:
     def sample(self) -> None:
         now = time.monotonic()
         readings = {n: (cpu_seconds(p), rss_mb(p)) for n, p in self.pids.items()}
-        if any(cpu is None or rss is None for cpu, rss in readings.values()):
+        whole = {n: (c, r) for n, (c, r) in readings.items() if c is not None and r is not None}
+        if len(whole) < len(readings):
             return  # a process is gone: stop adding half samples
         self.trace.t_s.append(now - self._t0)
-        for name, (cpu, rss) in readings.items():
+        for name, (cpu, rss) in whole.items():
             t_prev, cpu_prev = self._last[name]
             self.trace.cpu[name].append((cpu - cpu_prev) / max(now - t_prev, 1e-6))
             self.trace.rss_mb[name].append(rss)

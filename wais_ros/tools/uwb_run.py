@@ -5,7 +5,8 @@ gets the range sigma and the reflections of its exchange's CIR (when the recordi
 ``/uwb/cir``) and its anchor's surveyed position (uwb_node's ``anchors``), and is written to
 ``/uwb/range`` of the run, as uwb_node publishes it; a recording with ranges alone passes
 them through with the anchors filled in. The same :class:`~uwb_node.backend.UwbBackEnd` as
-uwb_node then tracks the tag and maps the walls: ``/uwb/pose`` and ``/uwb/walls`` of the run.
+uwb_node then tracks the tag and maps the walls: ``/uwb/pose`` and ``/uwb/walls`` of the run,
+with ``track_smooth_lag_s`` > 0 also ``/uwb/pose_smoothed`` (the last states at the run's end).
 """
 
 from dataclasses import dataclass, field, replace
@@ -52,6 +53,7 @@ class UwbChain:
         self.config = config
         self.backend = backend(config, self.ingest)
         self.pose_topic = absolute(config.pose_topic)
+        self.smoothed_topic = absolute(config.pose_smoothed_topic)
         self.walls_topic = absolute(config.walls_topic)
         self.ranges = 0
 
@@ -66,7 +68,7 @@ class UwbChain:
         except (ValueError, AttributeError):
             self.ingest.counters.drop("malformed_" + topic.rsplit("/", 1)[-1])
             return None
-        if topic == self.cir_topic:
+        if isinstance(item, UwbCirSample):
             self.ingest.cir(item)
             return None
         out = self.ingest.range(item)
@@ -75,17 +77,26 @@ class UwbChain:
         self.ranges += 1
         self.writer.write(self.range_topic, UWB_RANGE, out.stamp_ns, uwb_range_msg(self.kit, out))
         result = self.backend.range(out)
+        self._write_poses(self.pose_topic, result.poses)
+        self._write_poses(self.smoothed_topic, result.smoothed, out.stamp_ns)
         c = self.config
-        for pose in result.poses:
-            msg = pose_msg(self.kit, pose, c.map_frame, c.frame_id)
-            self.writer.write(self.pose_topic, ODOMETRY, pose.stamp_ns, msg)
         if result.walls is not None:
             msg = wall_map_msg(self.kit, out.stamp_ns, c.map_frame, result.walls)
             self.writer.write(self.walls_topic, WALL_MAP, out.stamp_ns, msg)
         return out
 
+    def _write_poses(self, topic: str, poses: list[TagPose], at_ns: int | None = None) -> None:
+        """The poses, each at its own stamp, or all at ``at_ns``: when the node would publish
+        them (a smoothed pose leaves when a later range releases it, as a live recording has it)."""
+        c = self.config
+        for pose in poses:
+            msg = pose_msg(self.kit, pose, c.map_frame, c.frame_id)
+            self.writer.write(topic, ODOMETRY, pose.stamp_ns if at_ns is None else at_ns, msg)
+
     def finish(self, stamp_ns: int) -> None:
-        """The walls from every reflection of the run, written at its end."""
+        """The smoothed poses still held and the walls from every reflection of the run,
+        written at its end."""
+        self._write_poses(self.smoothed_topic, self.backend.end(), stamp_ns)
         if self.backend.mapper is not None:
             walls = self.backend.mapper.update()
             msg = wall_map_msg(self.kit, stamp_ns, self.config.map_frame, walls)
@@ -100,12 +111,13 @@ def backend(config: UwbConfig, ingest: UwbIngest) -> UwbBackEnd:
 @dataclass
 class UwbRecording:
     """A recording's ground truth, CIRs, the ranges uwb_node makes of them, the tracked tag
-    and the last walls mapped."""
+    (and its fixed-lag smoothed track, ``track_smooth_lag_s``) and the last walls mapped."""
 
     truth: list[OdometrySample] = field(default_factory=list)
     cirs: list[UwbCirSample] = field(default_factory=list)
     ranges: list[UwbRangeMeasurement] = field(default_factory=list)
     poses: list[TagPose] = field(default_factory=list)
+    smoothed: list[TagPose] = field(default_factory=list)
     walls: list[MappedWall] = field(default_factory=list)
 
 
@@ -131,7 +143,9 @@ def process_recording(bag: str | Path, params: str | Path | None, **overrides: A
                 out.ranges.append(measurement)
                 result = end.range(measurement)
                 out.poses += result.poses
+                out.smoothed += result.smoothed
                 out.walls = result.walls if result.walls is not None else out.walls
+    out.smoothed += end.end()
     if end.mapper is not None:
         out.walls = end.mapper.update()  # every reflection counted
     return out

@@ -1,6 +1,7 @@
 # muTrack 2022, AP5: a bcm4366c0 AP capturing phones on rx cores 0, 1, 3 (2.4 GHz channel 6,
 # 20 MHz). Data: github yanbozhang003/muTrack (MIT, copyright Yanbo Zhang), see
-# shared/data/wifi/mutrack-2022/SOURCE.md. Run from the repository root:
+# shared/data/wifi/mutrack-2022/SOURCE.md. From the repository root (installed:
+# share/wais_ros/config/datasets/mutrack/; compensation_dir is relative to this file):
 #   wais ingest CSI_2G_20M_AP5_tr1_loc3.pcap --params config/datasets/mutrack/AP5.yaml \
 #     --radiotap RTH_2G_20M_tr1_loc3.pcap --out B
 #   wais run B --params config/datasets/mutrack/AP5.yaml --out O     # /bearing per client MAC
@@ -27,7 +28,8 @@ processing_node:
     # antennas in rx_chains order (cores 0, 1, 3): y = +5.75, 0, -5.75 cm
     rx_position: [0.0, 0.0575, 0.0, 0.0, 0.0, -0.0575]
     rx_chains: [0, 1, 3]
-    compensation_dir: "config/datasets/mutrack/compensation"
+    # relative to this file: the folder beside it
+    compensation_dir: "compensation"
     # joint AoA-ToF MUSIC (processing_node.ula_tof): separates paths by delay that the 3
     # antennas alone merge; D1 median 9 / 14 / 14 deg at AP2 / AP3 / AP5 against PCAB's 21 / 18 / 24
     algo: "ula_tof"

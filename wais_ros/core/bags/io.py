@@ -1,10 +1,11 @@
 """Open recordings for reading and write rosbag2 recordings, with errors a user can act on."""
 
 import hashlib
+import logging
 import shutil
 import sqlite3
 import struct
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager, suppress
 from pathlib import Path
 from types import TracebackType
@@ -21,7 +22,10 @@ from rosbags.typesys.store import Typestore
 
 from wais_ros.core.bags.stream import torn_recording
 from wais_ros.core.bags.types import ros1_typestore, ros2_typestore
+from wais_ros.core.counters import DROPPED, Counters
 from wais_ros.core.errors import WaisError
+
+logger = logging.getLogger(__name__)
 
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
 
@@ -38,6 +42,10 @@ READ_ERRORS = (
     struct.error,
     UnicodeDecodeError,
 )
+#: What one message whose bytes are damaged raises when it is deserialised.
+DAMAGED = (SerdeError, struct.error, UnicodeDecodeError)
+#: The drop reason of such a message, followed by its topic (``damaged_message/csi``).
+DAMAGED_MESSAGE = "damaged_message"
 WRITE_ERRORS = (WriterError, Ros1WriterError, SerdeError, TypesysError, OSError)
 #: The file a rosbag2 recording holds while it is written, removed once it is complete.
 INCOMPLETE = "INCOMPLETE"
@@ -128,32 +136,77 @@ def _messages(path: str | Path, topics: Iterable[str] | None) -> Iterator[tuple[
         types = {c.topic: c.msgtype for c in reader.connections}
         wanted = _wanted(types, path, topics)
         connections = [c for c in reader.connections if c.topic in wanted]
+        # the typestore's own decoder: AnyReader's wraps a damaged message's SerdeError
+        store = reader.typestore
+        deserialize = store.deserialize_cdr if reader.is2 else store.deserialize_ros1
         for conn, stamp, raw in reader.messages(connections=connections):
-            yield conn.topic, conn.msgtype, stamp, raw, reader.deserialize
+            yield conn.topic, conn.msgtype, stamp, raw, deserialize
 
 
-def read_messages(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
+class _Damaged:
+    """Messages of a recording whose bytes do not deserialise: each one is left out and counted
+    under ``dropped/damaged_message<topic>`` (in ``counters`` if given), and the first one is
+    warned about (the first of ``counters``: a replay loop warns once, not once a pass), so that
+    one bad record does not end a long run."""
+
+    def __init__(self, path: Path, counters: Counters | None) -> None:
+        self.path = path
+        self.counters = counters if counters is not None else Counters("recording")
+
+    def decode(
+        self, topic: str, msgtype: str, stamp_ns: int, raw: Any, deserialize: Callable[..., Any]
+    ) -> Any:
+        """The message, or None when its bytes are damaged."""
+        try:
+            return deserialize(raw, msgtype)
+        except DAMAGED as exc:
+            prefix = DROPPED + DAMAGED_MESSAGE
+            if not any(k.startswith(prefix) for k in self.counters.snapshot()):
+                logger.warning(
+                    "recording %s: a %s message at %d ns does not deserialise (%s): left out; "
+                    "any others are left out too and counted per topic",
+                    self.path,
+                    topic,
+                    stamp_ns,
+                    exc,
+                )
+            self.counters.drop(DAMAGED_MESSAGE + topic)
+            return None
+
+
+def read_messages(
+    path: str | Path, topics: Iterable[str] | None = None, damaged: Counters | None = None
+) -> Iterator[BagMessage]:
     """Every message on ``topics`` (all when None) of a rosbag2 or ROS 1 recording, by time.
 
     An unfinished mcap (its writer killed) is read up to where it ends, with one warning.
-    WaisError when the recording is missing, unreadable, or has none of the asked topics.
+    A message whose bytes do not deserialise is left out, counted in ``damaged``
+    (``dropped/damaged_message<topic>``) and warned about once. WaisError when the recording
+    is missing, unreadable, or has none of the asked topics.
     """
+    check = _Damaged(Path(path), damaged)
     with _reading(Path(path)):
         for topic, msgtype, stamp, raw, deserialize in _messages(path, topics):
-            yield BagMessage(topic, msgtype, stamp, deserialize(raw, msgtype))
+            msg = check.decode(topic, msgtype, stamp, raw, deserialize)
+            if msg is not None:
+                yield BagMessage(topic, msgtype, stamp, msg)
 
 
 def read_raw(
-    path: str | Path, topics: Iterable[str] | None = None
+    path: str | Path, topics: Iterable[str] | None = None, damaged: Counters | None = None
 ) -> Iterator[tuple[str, str, int, bytes]]:
     """``(topic, msgtype, stamp_ns, cdr_bytes)`` of a rosbag2 recording, by time, undecoded.
 
     For replaying bytes as they were recorded; ROS 1 bags are refused (convert them first).
+    With ``damaged``, each message is deserialised first and one that does not is left out,
+    counted there and warned about as by :func:`read_messages`; without, bytes pass unchecked.
     """
     if Path(path).suffix == ".bag":
         raise WaisError(f"{path} is a ROS 1 bag: convert it with `wais ingest {path} --out BAG`")
-    for topic, msgtype, stamp, raw, _ in _messages(path, topics):
-        yield topic, msgtype, stamp, bytes(raw)
+    check = None if damaged is None else _Damaged(Path(path), damaged)
+    for topic, msgtype, stamp, raw, deserialize in _messages(path, topics):
+        if check is None or check.decode(topic, msgtype, stamp, raw, deserialize) is not None:
+            yield topic, msgtype, stamp, bytes(raw)
 
 
 def recording_fingerprint(path: str | Path) -> str:
@@ -273,8 +326,9 @@ class BagWriter:
             return
         if self.path.is_dir():
             shutil.rmtree(self.path, ignore_errors=True)
-        else:
-            self.path.unlink(missing_ok=True)
+        else:  # (an output inside a file was never made: nothing to remove)
+            with suppress(FileNotFoundError, NotADirectoryError):
+                self.path.unlink()
 
     def write_raw(self, topic: str, msgtype: str, stamp_ns: int, data: bytes | memoryview) -> None:
         try:

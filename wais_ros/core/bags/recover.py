@@ -12,7 +12,7 @@ import shutil
 from pathlib import Path
 
 from wais_ros.core.bags.io import WRITE_ERRORS, BagWriter, is_incomplete
-from wais_ros.core.bags.stream import mcap_file, stream_messages
+from wais_ros.core.bags.stream import mcap_file, stream_messages, writers_of
 from wais_ros.core.bags.types import ros2_typestore
 from wais_ros.core.errors import WaisError
 
@@ -24,7 +24,7 @@ def recover(path: str | Path, out: str | Path | None = None) -> tuple[Path, dict
     or beside a bare ``.mcap`` file, named as it without the suffix).
 
     Returns the complete recording and its ``{topic: messages}``; WaisError when nothing in it
-    is readable.
+    is readable, or when a running process still writes it.
     """
     path = Path(path)
     if not path.exists():
@@ -32,6 +32,12 @@ def recover(path: str | Path, out: str | Path | None = None) -> tuple[Path, dict
     source = mcap_file(path)
     if not is_incomplete(path):
         raise WaisError(f"{path} is a complete recording: nothing to recover")
+    writing = writers_of(source)
+    if writing:  # replacing it would lose what its writer writes from now on
+        raise WaisError(
+            f"{path} is still being written (process {', '.join(map(str, writing))}): stop its "
+            "writer first, or recover a copy"
+        )
     in_place = out is None and path.is_dir()
     work = path.with_name(f".{path.name}.recovering")
     if out is not None:

@@ -9,6 +9,7 @@ unfinished sqlite3 recording holds nothing (rosbags commits only when it closes)
 
 import functools
 import logging
+import os
 import struct
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -46,6 +47,26 @@ def mcap_file(path: Path) -> Path:
     if len(files) > 1:
         raise WaisError(f"{path} holds {len(files)} mcap files; name one: {files[0]}")
     return files[0]
+
+
+def writers_of(path: Path) -> list[int]:
+    """The other processes that hold ``path`` open for writing (Linux ``/proc``, those this user
+    may look at): a recording in one of them is not torn but still being written."""
+    target, found = str(path.resolve()), set()
+    for fd_dir in Path("/proc").glob("[0-9]*/fd"):
+        pid = int(fd_dir.parent.name)
+        if pid == os.getpid():
+            continue
+        try:
+            for fd in fd_dir.iterdir():
+                if os.readlink(fd) != target:
+                    continue
+                flags = (fd_dir.parent / "fdinfo" / fd.name).read_text().split()
+                if int(flags[flags.index("flags:") + 1], 8) & (os.O_WRONLY | os.O_RDWR):
+                    found.add(pid)
+        except (OSError, ValueError, IndexError):  # gone, or not ours to look at
+            continue
+    return sorted(found)
 
 
 def _records(path: Path) -> Iterator[Schema | Channel | Message]:
@@ -152,6 +173,9 @@ def torn_recording(path: Path) -> TornRecording:
     if key not in _warned:
         _warned.add(key)
         state = "has no metadata.yaml" if torn.closed else "was not closed (writer killed?)"
+        writing = writers_of(source)
+        if writing:
+            state = f"is still being written (process {', '.join(map(str, writing))})"
         skipped = f"; left (type not rebuildable): {', '.join(sorted(torn.left))}" * bool(torn.left)
         logger.warning(
             "recording %s %s: read %d messages, up to where it ends%s; `wais recover %s` "

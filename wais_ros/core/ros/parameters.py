@@ -10,6 +10,7 @@ misspells a node's name.
 
 import array
 import sys
+from pathlib import Path
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
@@ -21,6 +22,7 @@ from wais_ros.core.config import (
     check_params_file,
     config_from_mapping,
     parameter_specs,
+    paths_beside_files,
 )
 
 T = TypeVar("T")
@@ -75,17 +77,22 @@ def node_overrides(node: Node) -> dict[str, Any]:
     }
 
 
+def params_files(argv: list[str]) -> list[str]:
+    """The ``--params-file`` arguments of a node's command line."""
+    return [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--params-file"]
+
+
 def declare_config(node: Node, cls: type[T]) -> T:
     """Check the node's overrides, declare every field of ``cls`` and return the values in effect.
 
     ConfigError (the node exits 2 with one line) for an unknown name, a value of a wrong type, or
     a params file section that misspells a node of the suite.
     """
-    argv = sys.argv
-    for i, arg in enumerate(argv[:-1]):
-        if arg == "--params-file":  # a misspelled node section would leave a node at defaults
-            check_params_file(argv[i + 1])
+    files: list[str | Path] = list(params_files(sys.argv))
+    for file in files:  # a misspelled node section would leave a node at defaults
+        check_params_file(file)
     overrides = node_overrides(node)
+    overrides |= paths_beside_files(cls, files, node.get_name(), overrides)
     for spec in parameter_specs(cls):
         # rclpy reads an empty YAML list (``anchors: []``) as a value of no type: None
         if spec.kind is list and spec.name in overrides and overrides[spec.name] is None:

@@ -17,7 +17,9 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.utilities import try_shutdown
 
+from wais_ros.core.config import check_params_file
 from wais_ros.core.errors import WaisError
+from wais_ros.core.ros.parameters import params_files
 
 #: exit status of a node whose own thread died
 FAILED = 1
@@ -84,8 +86,23 @@ def close_node(node: Node) -> None:
 
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     """Run one node until SIGINT or shutdown; exit status 0 on a clean stop, 2 on bad config,
-    1 when its own thread died."""
-    rclpy.init(args=sys.argv if args is None else args)
+    1 when its own thread died.
+
+    Its params files are checked before rcl reads them: rcl's own errors (a YAML alias) are a
+    traceback, and ours say what to change.
+    """
+    argv = sys.argv if args is None else args
+    try:
+        for file in params_files(argv):
+            check_params_file(file)
+        rclpy.init(args=argv)
+    except WaisError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except RCLError as exc:  # what rcl refuses in the arguments, in its words
+        words = " ".join(str(exc).split(", at ")[0].split())  # without rcl's source lines
+        print(f"error: cannot start: {words}", file=sys.stderr)
+        return 2
     node = None
     try:
         node = make_node()

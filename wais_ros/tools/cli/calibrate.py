@@ -12,15 +12,25 @@ import argparse
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from wais_ros.core import topics
 from wais_ros.core.errors import WaisError
+from wais_ros.tools.cli import Subparsers
 from wais_ros.tools.outputs import output_dir
 
+if TYPE_CHECKING:
+    from processing_node.calibration import CalibrationResult
+    from processing_node.config import ProcessingConfig
+    from wais_ros.core.measurements import CsiFrame
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+#: the true bearings (radians) of frames or bearings: anything with ``stamp_ns`` and ``txmac``
+TruthOf = Callable[[list[Any]], np.ndarray]
+
+
+def register(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "calibrate",
         help="phase compensation files from a calibration recording",
@@ -64,7 +74,7 @@ def _parse_ap(text: str) -> tuple[bytes, np.ndarray]:
 class CalibrationReport:
     """What ``wais calibrate`` wrote and how well it fits the recording."""
 
-    results: list = field(default_factory=list)
+    results: "list[CalibrationResult]" = field(default_factory=list)
     paths: list[Path] = field(default_factory=list)
     #: PCAB median bearing error over the recording without and with the new compensation
     before_deg: float = float("nan")
@@ -104,10 +114,10 @@ def run(args: argparse.Namespace) -> int:
 
 def calibrate_recording(
     bag: str | Path,
-    config,
+    config: "ProcessingConfig",
     radio_pose: list[float],
     out: str | Path,
-    by_hand: dict | None = None,
+    by_hand: dict[bytes, np.ndarray] | None = None,
     static_bearing_deg: float | None = None,
     mac: str | None = None,
     log: Callable[[str], None] = print,
@@ -124,8 +134,10 @@ def calibrate_recording(
         frames = [f for f in frames if f.txmac == txmac]
         static = np.radians(static_bearing_deg)
 
-        def truth_of(items: list) -> np.ndarray:
+        def static_truth(items: list[Any]) -> np.ndarray:
             return np.full(len(items), static)
+
+        truth_of: TruthOf = static_truth
 
         log(f"static capture: {len(frames)} frames of {mac_to_str(txmac)}")
     else:
@@ -154,7 +166,7 @@ def calibrate_recording(
     return report
 
 
-def _read_frames(bag: str, topic: str, log: Callable[[str], None]) -> list:
+def _read_frames(bag: str, topic: str, log: Callable[[str], None]) -> "list[CsiFrame]":
     from wais_ros.core.bags.io import read_messages
     from wais_ros.core.messages import frame_from_wifi
 
@@ -171,12 +183,12 @@ def _read_frames(bag: str, topic: str, log: Callable[[str], None]) -> list:
     return frames
 
 
-def _busiest(frames: list) -> bytes:
+def _busiest(frames: "list[CsiFrame]") -> bytes:
     macs, counts = np.unique([f.txmac for f in frames], return_counts=True)
     return bytes(macs[int(np.argmax(counts))])
 
 
-def _truth(bag: str, by_hand: dict, radio_pose: list[float]) -> Callable[[list], np.ndarray]:
+def _truth(bag: str, by_hand: dict[bytes, np.ndarray], radio_pose: list[float]) -> TruthOf:
     """True bearing (radians) of anything with ``stamp_ns`` and ``txmac``, from the recording's
     ground truth (NaN outside it or for an AP of unknown position)."""
     from wais_ros.core.bags.io import read_messages, topics_of
@@ -201,13 +213,13 @@ def _truth(bag: str, by_hand: dict, radio_pose: list[float]) -> Callable[[list],
     track = PoseTrajectory.from_samples(poses)
     known = [AccessPointEstimate(mac, pos) for mac, pos in aps.items()]
 
-    def truth_of(items: list) -> np.ndarray:
+    def truth_of(items: list[Any]) -> np.ndarray:
         return true_bearings(items, track, known, radio_pose)
 
     return truth_of
 
 
-def _median_error(frames: list, truth_of: Callable[[list], np.ndarray], config) -> float:
+def _median_error(frames: "list[CsiFrame]", truth_of: TruthOf, config: "ProcessingConfig") -> float:
     """PCAB's median bearing error over the recording (degrees)."""
     from processing_node.estimator import BearingEstimator
 

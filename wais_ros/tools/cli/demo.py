@@ -3,8 +3,10 @@
 import argparse
 from pathlib import Path
 
+from wais_ros.tools.cli import Subparsers
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+
+def register(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "demo", help="simulate the office, run, evaluate; print the table, write plots"
     )

@@ -5,9 +5,14 @@ import json
 import sys
 from functools import partial
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from wais_ros.core.errors import WaisError
+from wais_ros.tools.cli import Subparsers
 from wais_ros.tools.outputs import output_dir, write_output, write_text_output
+
+if TYPE_CHECKING:
+    from wais_ros.tools.evaluation.report import ReferenceData, RunData
 
 #: The lines printed, in order: (key, label); the rest is in --json.
 SHOWN = [
@@ -26,6 +31,8 @@ SHOWN = [
     ("range_bias_median_m", "UWB range bias median (m)"),
     ("uwb_ate_median_m", "UWB tag track error median, horizontal (m)"),
     ("uwb_ate_rmse_m", "UWB tag track error RMSE, horizontal (m)"),
+    ("uwb_smoothed_ate_median_m", "UWB tag track error median, fixed-lag smoothed (m)"),
+    ("uwb_smoothed_ate_rmse_m", "UWB tag track error RMSE, fixed-lag smoothed (m)"),
     ("wall_error_median_m", "UWB wall offset error median (m)"),
     ("walls_found", "UWB true walls mapped"),
     ("graph_wall_error_median_m", "UWB wall offset error median, the graph's (m)"),
@@ -36,7 +43,7 @@ SHOWN = [
 ]
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+def register(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "eval",
         help="accuracy of a run against a recording's ground truth",
@@ -103,7 +110,12 @@ def run(args: argparse.Namespace) -> int:
                 "or scenario?); evaluate the run against the recording it read"
             )
     run_data, reference = read_run(args.run), read_reference(args.reference)
-    figures = evaluate(run_data, reference, summary.hop_s if summary else 0.5)
+    figures = evaluate(
+        run_data,
+        reference,
+        summary.hop_s if summary else 0.5,
+        summary is not None and summary.range_only,
+    )
     if summary is not None:
         figures["speedup"] = summary.speedup
         figures["bearing_cpu_ms_per_bearing"] = (
@@ -133,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
     return 1 if failures else 0
 
 
-def _write_tum(folder: Path, run_data, reference) -> None:
+def _write_tum(folder: Path, run_data: "RunData", reference: "ReferenceData") -> None:
     from wais_ros.tools.evaluation.tum import write_tum
 
     output_dir(folder, "TUM trajectories")
@@ -149,7 +161,9 @@ def _write_tum(folder: Path, run_data, reference) -> None:
     print(f"TUM trajectories written to {folder}")
 
 
-def _write_plots(folder: Path, run_data, reference, scenario: str | None) -> None:
+def _write_plots(
+    folder: Path, run_data: "RunData", reference: "ReferenceData", scenario: str | None
+) -> None:
     from wais_ros.tools.evaluation.bearings import bearing_errors_deg
     from wais_ros.tools.evaluation.plots import (
         plot_bearing_cdf,

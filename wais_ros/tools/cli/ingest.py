@@ -41,6 +41,7 @@ from wais_ros.core.messages import (
     wifi_from_frame,
 )
 from wais_ros.core.uwb import UWB_CIR, UWB_RANGE, UwbCirSample, uwb_cir_msg, uwb_range_msg
+from wais_ros.tools.cli import Subparsers
 from wais_ros.tools.ingest_rows import in_ros_time
 
 WIFI = "rf_msgs/msg/Wifi"
@@ -53,7 +54,7 @@ ROS1_TOPICS = {
 }
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+def register(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "ingest",
         help="a Nexmon CSI pcap, a ROS 1 WAIS .bag or a DecaRanging log -> rosbag2 recording",

@@ -2,10 +2,11 @@
 
 import argparse
 
+from wais_ros.tools.cli import Subparsers
 from wais_ros.tools.launcher import NODES, WIFI_NODES, launch
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+def register(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "launch",
         help="start the nodes with one params file",

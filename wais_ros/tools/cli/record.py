@@ -2,8 +2,10 @@
 
 import argparse
 
+from wais_ros.tools.cli import Subparsers
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+
+def register(subparsers: Subparsers) -> None:
     p = subparsers.add_parser("record", help="record live topics to a rosbag2 recording")
     p.add_argument("out", help="recording to create (a directory)")
     p.add_argument("--topics", nargs="+", required=True, metavar="TOPIC")

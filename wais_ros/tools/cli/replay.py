@@ -2,6 +2,8 @@
 
 import argparse
 
+from wais_ros.tools.cli import Subparsers
+
 
 def _remap(text: str) -> tuple[str, str]:
     source, sep, target = text.partition(":=")
@@ -10,7 +12,7 @@ def _remap(text: str) -> tuple[str, str]:
     return source, target
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+def register(subparsers: Subparsers) -> None:
     p = subparsers.add_parser("replay", help="publish a recording's topics on time, with /clock")
     p.add_argument("bag", help="rosbag2 recording (directory, .mcap or .db3)")
     p.add_argument("--rate", type=float, default=1.0, help="speed relative to recorded time")

@@ -2,8 +2,10 @@
 
 import argparse
 
+from wais_ros.tools.cli import Subparsers
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+
+def register(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "run",
         help="run bearings and the Wi-Fi graph over a recording",

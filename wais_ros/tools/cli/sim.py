@@ -2,12 +2,13 @@
 
 import argparse
 
+from wais_ros.core.bags.io import STORAGES
 from wais_ros.core.errors import WaisError
+from wais_ros.tools.cli import Subparsers
 from wais_ros.tools.sim import list_scenarios, simulate
-from wais_ros.tools.sim.recording import STORAGES
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+def register(subparsers: Subparsers) -> None:
     parser = subparsers.add_parser(
         "sim",
         help="simulate a recording: /csi, /odom, /ground_truth and BAG/params.yaml",

@@ -7,6 +7,8 @@ ignored). Figures are in degrees: median and 90th percentile per AP and overall,
 of an AP's hop slots that produced a bearing.
 """
 
+from typing import Any
+
 import numpy as np
 
 from wais_ros.core.geometry import azimuth_in_frame, pose_from_xyzrpy, wrap_angle
@@ -57,7 +59,8 @@ def bearing_errors_deg(
     """Absolute error of each measurement in degrees (NaN where the truth is unknown)."""
     truth = true_bearings(bearings, ground_truth, access_points, radio_pose)
     measured = np.array([b.aoa for b in bearings], dtype=np.float64)
-    return np.degrees(np.abs(wrap_angle(measured - truth)))
+    errors: np.ndarray = np.degrees(np.abs(wrap_angle(measured - truth)))
+    return errors
 
 
 def window_fraction(n_bearings: int, frame_stamps_ns: np.ndarray, hop_s: float) -> float:
@@ -83,19 +86,19 @@ def _stats(errors: np.ndarray) -> dict[str, float | int | None]:
 
 def bearing_figures(
     bearings: list[BearingMeasurement],
-    ground_truth: list[OdometrySample],
+    ground_truth: list[OdometrySample] | PoseTrajectory,
     access_points: list[AccessPointEstimate],
     radio_pose: list[float],
     frame_stamps: dict[bytes, np.ndarray] | None = None,
     hop_s: float = 0.5,
-) -> dict:
+) -> dict[str, Any]:
     """Flat figures for ``wais eval``: ``bearing_median_deg``, ``bearing_p90_deg``, ``bearing_n``,
     ``bearing_uncalibrated_share``, ``bearing_window_fraction`` (when the CSI frame stamps per
     AP are given), and ``bearing_per_ap`` ``{mac: {n, median_deg, p90_deg[, window_fraction]}}``.
     """
     errors = bearing_errors_deg(bearings, ground_truth, access_points, radio_pose)
     overall = _stats(errors)
-    figures: dict = {
+    figures: dict[str, Any] = {
         "bearing_median_deg": overall["median_deg"],
         "bearing_p90_deg": overall["p90_deg"],
         "bearing_n": overall["n"],
@@ -105,7 +108,7 @@ def bearing_figures(
         ),
     }
     macs = np.array([b.txmac for b in bearings], dtype=object)
-    per_ap: dict[str, dict] = {}
+    per_ap: dict[str, dict[str, Any]] = {}
     for mac in sorted(set(macs.tolist()) | set(frame_stamps or {})):
         entry = _stats(errors[macs == mac]) if len(bearings) else _stats(np.array([]))
         if frame_stamps is not None and mac in frame_stamps:

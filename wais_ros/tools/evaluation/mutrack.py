@@ -21,6 +21,7 @@ import tempfile
 from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import scipy.io
@@ -157,7 +158,7 @@ def captured_spots(root: Path, ap: str, spot: int) -> list[Spot]:
     ]
 
 
-def mutrack_config(order: Iterable[int], **overrides: object) -> ProcessingConfig:
+def mutrack_config(order: Iterable[int], **overrides: Any) -> ProcessingConfig:
     """The processing parameters of the dataset: the ULA (searched over its front half plane),
     cores 0, 1, 3 as its antennas, no RSSI gate (the Nexmon payload carries none)."""
     return replace(
@@ -215,7 +216,8 @@ def bearings_with(
 def errors_deg(measured: np.ndarray, spots: list[Spot]) -> np.ndarray:
     """Absolute bearing errors in degrees."""
     truth = np.array([s.truth for s in spots])
-    return np.degrees(np.abs(wrap_angle(measured - truth)))
+    errors: np.ndarray = np.degrees(np.abs(wrap_angle(measured - truth)))
+    return errors
 
 
 def leave_others_out(spots: list[Spot], config: ProcessingConfig) -> dict[int, np.ndarray]:
@@ -322,13 +324,15 @@ def plane_wave_residuals_deg(spot: Spot) -> np.ndarray:
     freq = (2407.0 + 5.0 * CHANNEL) * 1e6
     plane = 2.0 * np.pi * freq / 299_792_458.0 * slots * SPACING_M * np.sin(spot.truth)
     lag = np.sum(csi[:, :, 1:] * csi[:, :, :1].conj(), axis=(0, 1))
-    return np.degrees(wrap_angle(np.angle(lag) - (plane[1:] - plane[0])))
+    residuals: np.ndarray = np.degrees(wrap_angle(np.angle(lag) - (plane[1:] - plane[0])))
+    return residuals
 
 
 def circular_spread_deg(residuals_deg: np.ndarray) -> np.ndarray:
     """Circular standard deviation over the rows (transmitters), per column, degrees."""
     length = np.abs(np.mean(np.exp(1j * np.radians(residuals_deg)), axis=0))
-    return np.degrees(np.sqrt(-2.0 * np.log(np.maximum(length, 1e-12))))
+    spread: np.ndarray = np.degrees(np.sqrt(-2.0 * np.log(np.maximum(length, 1e-12))))
+    return spread
 
 
 def offset_check(root: Path, ap: str) -> tuple[np.ndarray, np.ndarray]:

@@ -1,11 +1,14 @@
 """The plots a user looks at: trajectories over the floor plan, error over time, bearing CDFs."""
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse
 
+from wais_ros.core.measurements import OdometrySample
 from wais_ros.tools.evaluation.report import ReferenceData, RunData
 from wais_ros.tools.evaluation.trajectory import position_errors
 
@@ -17,10 +20,10 @@ def scenario_walls(scenario: str) -> Walls:
     """The wall segments of a simulator scenario (a shipped name or a YAML file)."""
     from wais_ros.tools.sim.scenario import load_scenario
 
-    return [(tuple(w.start), tuple(w.end)) for w in load_scenario(scenario).walls]
+    return [(w.start, w.end) for w in load_scenario(scenario).walls]
 
 
-def _xy(samples) -> np.ndarray:
+def _xy(samples: Sequence[OdometrySample]) -> np.ndarray:
     return np.array([s.position[:2] for s in samples]) if samples else np.zeros((0, 2))
 
 
@@ -32,11 +35,12 @@ def plot_trajectories(
     ax = fig.subplots()
     for (x0, y0), (x1, y1) in walls or []:
         ax.plot([x0, x1], [y0, y1], color="0.6", lw=1.5, zorder=1)
-    for label, samples, style in (
+    tracks: list[tuple[str, list[OdometrySample], dict[str, Any]]] = [
         ("ground truth", reference.ground_truth, dict(color="k", lw=1.2)),
         ("odometry alone", reference.odometry, dict(color="tab:red", lw=0.9, alpha=0.8)),
         ("wais-ros (real time)", run.odometry, dict(color="tab:blue", lw=0.9)),
-    ):
+    ]
+    for label, samples, style in tracks:
         xy = _xy(samples)
         if len(xy):
             ax.plot(xy[:, 0], xy[:, 1], label=label, **style)
@@ -48,7 +52,15 @@ def plot_trajectories(
         angle = np.degrees(np.arctan2(vectors[1, 1], vectors[0, 1]))
         width, height = 4.0 * np.sqrt(np.maximum(values[::-1], 1e-6))
         ax.add_patch(
-            Ellipse(ap.position[:2], width, height, angle=angle, fc="none", ec="tab:green", lw=1.5)
+            Ellipse(
+                (float(ap.position[0]), float(ap.position[1])),
+                width,
+                height,
+                angle=angle,
+                fc="none",
+                ec="tab:green",
+                lw=1.5,
+            )
         )
         ax.plot(
             *ap.position[:2],

@@ -66,6 +66,7 @@ class RunData:
     bearings: list[BearingMeasurement] = field(default_factory=list)
     uwb_ranges: list[UwbRangeMeasurement] = field(default_factory=list)
     uwb_poses: list[OdometrySample] = field(default_factory=list)
+    uwb_smoothed_poses: list[OdometrySample] = field(default_factory=list)
     #: the last /uwb/walls of uwb_node, and of wifi_graph_node (use_uwb_walls)
     uwb_walls: list[WallLine] = field(default_factory=list)
     graph_walls: list[WallLine] = field(default_factory=list)
@@ -96,6 +97,7 @@ def read_run(path: str | Path) -> RunData:
     data = RunData()
     wanted = [Root.WAIS_ODOMETRY, Root.WAIS_PATH, Root.WAIS_BATCH_PATH, Root.ACCESS_POINTS]
     wanted += [Root.BEARING, Root.BEARING_QUALITY, Root.UWB_RANGE, Root.UWB_POSE, Root.UWB_WALLS]
+    wanted += [Root.UWB_POSE_SMOOTHED]
     present = [t for t in wanted if t in topics_of(path)]
     if not present:
         raise WaisError(f"{path} has none of the outputs of a run ({', '.join(wanted)})")
@@ -115,6 +117,8 @@ def read_run(path: str | Path) -> RunData:
             data.uwb_ranges.append(range_from_msg(m.msg))
         elif m.topic == Root.UWB_POSE:
             data.uwb_poses.append(odometry_from_msg(m.msg))
+        elif m.topic == Root.UWB_POSE_SMOOTHED:
+            data.uwb_smoothed_poses.append(odometry_from_msg(m.msg))
         elif m.topic == Root.UWB_WALLS and graph_wall_map(walls := walls_from_msg(m.msg)):
             data.graph_walls = walls
         elif m.topic == Root.UWB_WALLS:
@@ -128,6 +132,14 @@ def read_run(path: str | Path) -> RunData:
             )
         except ValueError:
             continue
+    for topic, samples in (
+        (Root.WAIS_ODOMETRY, data.odometry),
+        (Root.WAIS_PATH, data.path),
+        (Root.WAIS_BATCH_PATH, data.batch_path),
+        (Root.UWB_POSE, data.uwb_poses),
+        (Root.UWB_POSE_SMOOTHED, data.uwb_smoothed_poses),
+    ):
+        _check_poses(path, "run", topic, samples)
     return data
 
 
@@ -137,7 +149,12 @@ def read_reference(path: str | Path) -> ReferenceData:
     topics = topics_of(path)
     if Root.GROUND_TRUTH not in topics:
         raise WaisError(f"{path} has no {Root.GROUND_TRUTH}: it cannot serve as a reference")
-    names = (Root.GROUND_TRUTH, Root.ODOM, Root.GROUND_TRUTH_ACCESS_POINTS, Root.CSI)
+    names: tuple[str, ...] = (
+        Root.GROUND_TRUTH,
+        Root.ODOM,
+        Root.GROUND_TRUTH_ACCESS_POINTS,
+        Root.CSI,
+    )
     names += (Root.GROUND_TRUTH_WALLS,)
     frames: dict[bytes, list[int]] = {}
     for m in read_messages(path, [t for t in names if t in topics]):
@@ -153,7 +170,7 @@ def read_reference(path: str | Path) -> ReferenceData:
             data.access_points = aps_from_map(m.msg)
     data.frame_stamps = {mac: np.array(stamps) for mac, stamps in frames.items()}
     for topic, samples in ((Root.GROUND_TRUTH, data.ground_truth), (Root.ODOM, data.odometry)):
-        _check_poses(path, topic, samples)
+        _check_poses(path, "reference", topic, samples)
     params = Path(path) / "params.yaml"
     if params.exists():
         graph = read_params_file(params, "wifi_graph_node")
@@ -162,47 +179,63 @@ def read_reference(path: str | Path) -> ReferenceData:
     return data
 
 
-def _check_poses(path: str | Path, topic: str, samples: list[OdometrySample]) -> None:
-    """WaisError when a reference pose is not one: a NaN, or a quaternion of no length."""
-    bad = [
-        s
-        for s in samples
-        if not (np.all(np.isfinite(s.position)) and np.all(np.isfinite(s.orientation)))
-        or np.linalg.norm(s.orientation) < 1e-9
+def _check_poses(path: str | Path, role: str, topic: str, samples: list[OdometrySample]) -> None:
+    """WaisError naming the recording (the run or the reference) and what is wrong when some of
+    its poses are none: positions or a quaternion not finite, or a quaternion of no length."""
+    finite = np.isfinite
+    faults = {  # (a NaN's norm is not < 1e-9: each pose has one fault of its quaternion)
+        "NaN or infinite positions": [p for p in samples if not finite(p.position).all()],
+        "a NaN or infinite quaternion": [p for p in samples if not finite(p.orientation).all()],
+        "a zero quaternion": [p for p in samples if np.linalg.norm(p.orientation) < 1e-9],
+    }
+    said = [
+        f"{len(b)} with {what} (the first at {b[0].stamp_ns} ns)" for what, b in faults.items() if b
     ]
-    if bad:
+    if said:
+        use = "it cannot serve as a reference" if role == "reference" else "it cannot be evaluated"
         raise WaisError(
-            f"{path}: {len(bad)} of {len(samples)} {topic} poses have a NaN or a zero "
-            f"quaternion (the first at {bad[0].stamp_ns} ns): it cannot serve as a reference"
+            f"{role} {path}: of its {len(samples)} {topic} poses, {', '.join(said)}: {use}"
         )
 
 
 def _trajectory_errors(
-    trajectory: list[OdometrySample], truth: list[OdometrySample], prefix: str
-) -> dict[str, float]:
+    trajectory: list[OdometrySample],
+    truth: list[OdometrySample],
+    prefix: str,
+    orientation_observed: bool,
+) -> dict[str, float | None]:
+    """Its figures; the orientation ones None when nothing observed it (ranges alone placed
+    the robot: its yaw is whatever it started at, not an error anything could make smaller)."""
     try:
-        return trajectory_errors(trajectory, truth, prefix)
+        figures: dict[str, float | None] = dict(trajectory_errors(trajectory, truth, prefix))
     except ValueError as exc:  # no overlap in time, or an empty ground truth
         name = prefix.rstrip("_") or "real-time"
         raise WaisError(
             f"the {name} trajectory cannot be compared with the ground truth: {exc}"
         ) from None
+    if not orientation_observed:
+        figures.update(dict.fromkeys([k for k in figures if "orientation_" in k]))
+    return figures
 
 
-def evaluate(run: RunData, reference: ReferenceData, hop_s: float = 0.5) -> dict[str, Any]:
-    """All figures as one flat dict (docs/INTERFACE.md keys first); ``hop_s`` is the bearing hop."""
+def evaluate(
+    run: RunData, reference: ReferenceData, hop_s: float = 0.5, range_only: bool = False
+) -> dict[str, Any]:
+    """All figures as one flat dict (docs/INTERFACE.md keys first); ``hop_s`` is the bearing hop;
+    ``range_only``: the run placed the robot by UWB ranges alone, which observe no orientation
+    (its orientation figures are None)."""
     from wais_ros.tools.evaluation.bearings import bearing_figures
 
     figures: dict[str, Any] = dict.fromkeys(INTERFACE_KEYS)
     truth = reference.ground_truth
-    for prefix, trajectory in (
-        ("", run.odometry),
-        ("smoothed_", run.path),
-        ("batch_", run.batch_path),
-        ("odom_", reference.odometry),
+    for prefix, trajectory, observed in (
+        ("", run.odometry, not range_only),
+        ("smoothed_", run.path, not range_only),
+        ("batch_", run.batch_path, not range_only),
+        ("odom_", reference.odometry, True),
     ):
         if trajectory:
-            figures.update(_trajectory_errors(trajectory, truth, prefix))
+            figures.update(_trajectory_errors(trajectory, truth, prefix, observed))
     if run.odometry and reference.odometry and figures["ate_median_m"]:
         figures["odom_over_ours_median"] = figures["odom_ate_median_m"] / figures["ate_median_m"]
     if run.odometry and run.batch_path and figures.get("batch_ate_median_m"):
@@ -215,6 +248,8 @@ def evaluate(run: RunData, reference: ReferenceData, hop_s: float = 0.5) -> dict
         )
     if run.uwb_poses:
         figures.update(uwb_ate(run.uwb_poses, truth, reference.tag_pose))
+    if run.uwb_smoothed_poses:
+        figures.update(uwb_ate(run.uwb_smoothed_poses, truth, reference.tag_pose, "uwb_smoothed_"))
     if reference.walls and (run.uwb_walls or run.uwb_poses):
         figures.update(wall_errors(run.uwb_walls, reference.walls))
     if reference.walls and run.graph_walls:

@@ -29,7 +29,9 @@ def _rotations(trajectory: PoseTrajectory) -> Rotation:
     return Rotation.from_quat(trajectory.quaternions)
 
 
-def rigid_alignment(source: np.ndarray, target: np.ndarray, planar: bool) -> tuple:
+def rigid_alignment(
+    source: np.ndarray, target: np.ndarray, planar: bool
+) -> tuple[np.ndarray, np.ndarray]:
     """Rotation ``R`` and translation ``t`` minimising ``|R @ source + t - target|`` (no scale).
 
     ``planar`` restricts ``R`` to a rotation about +z (SE(2)); otherwise SE(3).
@@ -88,7 +90,9 @@ def trajectory_errors(
     return figures
 
 
-def position_errors(estimate: list[OdometrySample], reference: list[OdometrySample]) -> tuple:
+def position_errors(
+    estimate: list[OdometrySample], reference: list[OdometrySample]
+) -> tuple[np.ndarray, np.ndarray]:
     """Stamps (s from the start) and raw position errors (m), for plots of error over time."""
     est, ref = associate(
         PoseTrajectory.from_samples(estimate), PoseTrajectory.from_samples(reference)
@@ -101,7 +105,7 @@ def position_errors(estimate: list[OdometrySample], reference: list[OdometrySamp
 
 def ap_errors(
     estimates: list[AccessPointEstimate], truth: list[AccessPointEstimate]
-) -> dict[str, float]:
+) -> dict[str, float | None]:
     """AP position error (3D and horizontal, m) of every true AP the estimate found.
 
     Keys: ``ap_error_median_m``, ``ap_error_max_m``, ``ap_error_horizontal_median_m``,

@@ -19,7 +19,7 @@ from wais_ros.core.geometry import pose_from_xyzrpy
 from wais_ros.core.measurements import OdometrySample
 from wais_ros.core.trajectory import PoseTrajectory
 from wais_ros.core.uwb import UwbCirSample, UwbRangeMeasurement, parse_anchors
-from wais_ros.core.walls import GRAPH_WALL_PREFIX
+from wais_ros.core.walls import GRAPH_WALL_PREFIX, MappedWall
 
 if TYPE_CHECKING:
     from wais_ros.tools.sim.scenario import Scenario
@@ -73,7 +73,8 @@ def range_errors(
     kept = [r for r, c in zip(known, covered, strict=True) if c]
     anchor_xyz = np.array([anchors[r.anchor_id] for r in kept]).reshape(-1, 3)
     distance = np.linalg.norm(anchor_xyz - positions, axis=1)
-    return np.array([r.range_m for r in kept]) - distance
+    errors: np.ndarray = np.array([r.range_m for r in kept]) - distance
+    return errors
 
 
 def uwb_figures(errors: np.ndarray) -> dict[str, float | None]:
@@ -258,22 +259,27 @@ def walls_from_msg(msg: Any) -> list[WallLine]:
 
 
 def uwb_ate(
-    poses: Sequence[OdometrySample], truth: Sequence[OdometrySample], tag_pose: Sequence[float]
+    poses: Sequence[OdometrySample],
+    truth: Sequence[OdometrySample],
+    tag_pose: Sequence[float],
+    prefix: str = "uwb_",
 ) -> dict[str, float | None]:
     """``uwb_ate_median_m`` / ``_rmse_m`` / ``_p90_m``: the tracked tag (``/uwb/pose``) against
-    the tag's true position at each stamp, horizontal."""
+    the tag's true position at each stamp, horizontal; ``prefix`` names another track's
+    figures (``uwb_smoothed_``: ``/uwb/pose_smoothed``)."""
+    none: dict[str, float | None] = {f"{prefix}ate_median_m": None, f"{prefix}ate_rmse_m": None}
     if not poses or not truth:
-        return {"uwb_ate_median_m": None, "uwb_ate_rmse_m": None}
+        return none
     stamps = np.array([p.stamp_ns for p in poses])
     positions, covered = tag_positions(truth, stamps, tag_pose)
     if not covered.any():
-        return {"uwb_ate_median_m": None, "uwb_ate_rmse_m": None}
+        return none
     tracked = np.array([p.position for p in poses])[covered, :2]
     error = np.linalg.norm(tracked - positions[:, :2], axis=1)
     return {
-        "uwb_ate_median_m": float(np.median(error)),
-        "uwb_ate_rmse_m": float(np.sqrt(np.mean(error**2))),
-        "uwb_ate_p90_m": float(np.percentile(error, 90)),
+        f"{prefix}ate_median_m": float(np.median(error)),
+        f"{prefix}ate_rmse_m": float(np.sqrt(np.mean(error**2))),
+        f"{prefix}ate_p90_m": float(np.percentile(error, 90)),
     }
 
 
@@ -282,7 +288,7 @@ WALL_ANGLE_TOLERANCE_DEG = 15.0
 
 
 def wall_errors(
-    mapped: Sequence[WallLine], true: Sequence[WallLine]
+    mapped: Sequence[WallLine | MappedWall], true: Sequence[WallLine]
 ) -> dict[str, float | int | None]:
     """``wall_error_median_m``: for each true wall, the offset along its normal from its
     midpoint to the nearest mapped line no more than 15 deg off (facing either way);

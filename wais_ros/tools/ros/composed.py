@@ -52,5 +52,5 @@ def main() -> int:
     finally:
         for node in nodes:
             close_node(node)
-        rclpy.try_shutdown()
+        rclpy.utilities.try_shutdown()
     return 0

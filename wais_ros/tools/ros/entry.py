@@ -9,6 +9,7 @@ import importlib
 import os
 import signal
 import sys
+from collections.abc import Callable
 
 #: Entry name -> the module whose ``main()`` runs it.
 MODULES = {
@@ -38,7 +39,8 @@ def _quit(signum: int, frame: object) -> None:
 
 def _main(name: str) -> int:
     signal.signal(signal.SIGINT, _quit)
-    return importlib.import_module(MODULES[name]).main()
+    main: Callable[[], int] = importlib.import_module(MODULES[name]).main
+    return main()
 
 
 def csi_node() -> int:

@@ -8,11 +8,13 @@ the ROS graph; topics that appear later are picked up when they do.
 import signal
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import rclpy
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -49,7 +51,7 @@ class Recorder:
             self.unmatched[topic] = self.node.create_subscription(
                 message_class(msgtype),
                 topic,
-                lambda raw, t=topic, m=msgtype: self.write(t, m, raw),
+                partial(self.write, topic, msgtype),
                 STREAM,
                 raw=True,
             )
@@ -92,7 +94,7 @@ def record(
             end = None if duration_s is None else time.monotonic() + duration_s
             try:
                 log(f"recording {', '.join(topics)} to {out}")
-                while rclpy.ok() and (end is None or time.monotonic() < end):
+                while rclpy.utilities.ok() and (end is None or time.monotonic() < end):
                     rclpy.spin_once(node, timeout_sec=0.1)
                     quiet = time.monotonic() - recorder.last_message
                     if idle_s is not None and writer.counts and quiet > idle_s:
@@ -110,7 +112,7 @@ def record(
     finally:
         signal.signal(signal.SIGHUP, previous)
         node.destroy_node()
-        rclpy.try_shutdown()
+        rclpy.utilities.try_shutdown()
     counts = ", ".join(f"{t}={n}" for t, n in sorted(writer.counts.items())) or "nothing"
     log(f"recorded {counts}")
     return 0

@@ -1,7 +1,9 @@
 """``wais replay``: publish a rosbag2 recording's topics as recorded, with ``/clock``.
 
-Like ``ros2 bag play``: the recorded CDR bytes are published without deserialising them, paced
-by the recording's timestamps (``rate`` times real time), with ``/clock`` for ``use_sim_time``.
+Like ``ros2 bag play``: the recorded CDR bytes are published as they are, paced by the
+recording's timestamps (``rate`` times real time), with ``/clock`` for ``use_sim_time``. Each
+message is deserialised first (~50 us): one whose bytes are damaged is left out and counted
+(the middleware would drop it at each subscriber without a word).
 
 ``/clock`` goes out at a fixed rate (``clock_hz``), as ``ros2 bag play --clock`` does, and not
 with every message: each ``/clock`` message wakes every ``use_sim_time`` node's executor, which
@@ -23,6 +25,7 @@ from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock
 
 from wais_ros.core.bags.io import read_raw, topics_of
+from wais_ros.core.counters import Counters
 from wais_ros.core.errors import WaisError
 from wais_ros.core.ros.kit import message_class
 from wais_ros.core.ros.qos import STREAM
@@ -90,6 +93,7 @@ class Replayer:
         self.publishers = {topic: self._publisher(types[topic], topic) for topic in wanted}
         self.clock = node.create_publisher(Clock, Root.CLOCK, STREAM) if options.clock_hz else None
         self.published = 0
+        self.damaged = Counters("wais_replay")  # messages whose bytes do not deserialise
 
     def _publisher(self, msgtype: str, topic: str) -> Publisher:
         name = self.options.remap.get(topic, topic)
@@ -137,7 +141,7 @@ class Replayer:
         first = last = None
         wall0 = time.monotonic()
         next_clock = wall0
-        for topic, _, stamp, raw in read_raw(self.bag, self.topics):
+        for topic, _, stamp, raw in read_raw(self.bag, self.topics, self.damaged):
             if first is None:
                 first = stamp + start_offset
             if stamp < first:
@@ -177,10 +181,12 @@ def replay(bag: str | Path, options: ReplayOptions, log: Callable[[str], None] =
             if not options.loop:
                 break
         player.wait_for_acknowledgements()
-        log(f"replayed {player.published} messages")
+        damaged = player.damaged.dropped()
+        left = ", ".join(f"{k}={v}" for k, v in damaged.items())
+        log(f"replayed {player.published} messages" + f"; left out: {left}" * bool(damaged))
     except KeyboardInterrupt:
         pass
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
+        rclpy.utilities.try_shutdown()
     return 0

@@ -59,7 +59,9 @@ def _hits(
 
 def _legs_loss(points: list[np.ndarray], plan: FloorPlan) -> np.ndarray:
     """Penetration losses along a polyline ``points[0] -> points[1] -> ...`` (each (K, 2))."""
-    return sum(penetration_loss_db(a, b, plan) for a, b in pairwise(points))
+    legs = [penetration_loss_db(a, b, plan) for a, b in pairwise(points)]
+    total: np.ndarray = sum(legs[1:], legs[0])
+    return total
 
 
 def propagation_paths(
@@ -74,7 +76,7 @@ def propagation_paths(
     ap = np.asarray(ap_position, dtype=np.float64)
     rx = np.asarray(rx_xy, dtype=np.float64).reshape(-1, 2)
     n_frames = len(rx)
-    nlos = (
+    nlos = np.asarray(
         crossings(rx, ap[:2], plan).any(axis=-1) if plan.n_walls else np.zeros(n_frames, dtype=bool)
     )
     frames = [np.arange(n_frames)]

@@ -72,7 +72,7 @@ PRESETS = {
 }
 
 
-def drift_parameters(model: str, overrides: dict | None = None) -> DriftParameters:
+def drift_parameters(model: str, overrides: dict[str, float] | None = None) -> DriftParameters:
     """A preset with a scenario's overrides; ValueError naming an unknown or negative one."""
     if model not in PRESETS:
         raise ValueError(f"unknown odometry model '{model}' (use {', '.join(PRESETS)})")

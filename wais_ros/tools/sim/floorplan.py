@@ -6,6 +6,7 @@ reflects is decided in the plan (x, y); heights only change path lengths.
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -24,7 +25,7 @@ class FloorPlan:
     reflection_db: np.ndarray  # (W,)
 
     @classmethod
-    def from_walls(cls, walls: Sequence, materials: Mapping) -> "FloorPlan":
+    def from_walls(cls, walls: Sequence[Any], materials: Mapping[str, Any]) -> "FloorPlan":
         """From a scenario's walls (``start``, ``end``, ``material``) and its materials."""
         return cls(
             start=np.array([w.start for w in walls], dtype=np.float64).reshape(-1, 2),
@@ -39,7 +40,8 @@ class FloorPlan:
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    cross: np.ndarray = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return cross
 
 
 def segment_params(
@@ -70,7 +72,8 @@ def penetration_loss_db(p: np.ndarray, q: np.ndarray, plan: FloorPlan) -> np.nda
     """Sum of the losses of the walls the segment ``p -> q`` passes through, dB."""
     if plan.n_walls == 0:
         return np.zeros(np.broadcast_shapes(p.shape, q.shape)[:-1])
-    return crossings(p, q, plan) @ plan.penetration_db
+    loss_db: np.ndarray = crossings(p, q, plan) @ plan.penetration_db
+    return loss_db
 
 
 def mirror_points(point: np.ndarray, plan: FloorPlan) -> np.ndarray:
@@ -78,4 +81,5 @@ def mirror_points(point: np.ndarray, plan: FloorPlan) -> np.ndarray:
     e = plan.end - plan.start
     n = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.linalg.norm(e, axis=1, keepdims=True)
     dist = np.sum((point - plan.start) * n, axis=1, keepdims=True)
-    return point - 2.0 * dist * n
+    mirrored: np.ndarray = point - 2.0 * dist * n
+    return mirrored

@@ -49,7 +49,9 @@ def trapezoid(length: float, vmax: float, amax: float) -> tuple[float, float, fl
     return length / vmax + ramp, vmax, ramp
 
 
-def _profile(tau: np.ndarray, length: float, vmax: float, amax: float):
+def _profile(
+    tau: np.ndarray, length: float, vmax: float, amax: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Distance covered and speed at times ``tau`` into a trapezoidal move."""
     duration, peak, ramp = trapezoid(length, vmax, amax)
     tau = np.clip(tau, 0.0, duration)
@@ -121,7 +123,9 @@ def _plan(robot: RobotSpec, duration_s: float, rng: np.random.Generator) -> list
     return moves
 
 
-def drive(robot: RobotSpec, duration_s: float, rate_hz: float, rng) -> DrivenPath:
+def drive(
+    robot: RobotSpec, duration_s: float, rate_hz: float, rng: np.random.Generator
+) -> DrivenPath:
     """The true trajectory over ``duration_s`` sampled at ``rate_hz``."""
     moves = _plan(robot, duration_s, rng)
     ends = np.cumsum([m.duration for m in moves])

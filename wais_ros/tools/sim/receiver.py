@@ -38,12 +38,13 @@ def hardware_phase_offsets(
     slope = rng.normal(0.0, 0.8, n_rx)
     curve = rng.normal(0.0, 0.3, n_rx)
     phase = constant + slope * x[:, None] + curve * (x[:, None] ** 2 - 1.0 / 3.0)
-    return np.exp(1j * phase)
+    offsets: np.ndarray = np.exp(1j * phase)
+    return offsets
 
 
 def noise_floor_dbm(bw_mhz: int, noise_figure_db: float) -> float:
     """Thermal noise over the band: ``-174 dBm/Hz + 10 log10(B) + NF``."""
-    return -174.0 + 10.0 * np.log10(bw_mhz * 1e6) + noise_figure_db
+    return -174.0 + 10.0 * float(np.log10(bw_mhz * 1e6)) + noise_figure_db
 
 
 def apply_chip_quirks(raw: np.ndarray, bw_mhz: int, chip_quirks: str) -> np.ndarray:
@@ -79,7 +80,9 @@ class Reception:
 class Receiver:
     """One radio receiving one AP's packets in time order (the burst state carries over)."""
 
-    def __init__(self, radio: RadioSpec, channel: int, bw_mhz: int, n_rx: int, rng) -> None:
+    def __init__(
+        self, radio: RadioSpec, channel: int, bw_mhz: int, n_rx: int, rng: np.random.Generator
+    ) -> None:
         self.radio = radio
         self.bw = bw_mhz
         self.rng = rng
@@ -90,7 +93,7 @@ class Receiver:
 
     def _losses(self, n: int) -> np.ndarray:
         """Gilbert-Elliott burst losses plus independent random losses, in packet order."""
-        lost = self.rng.random(n) < self.radio.random_loss
+        lost: np.ndarray = self.rng.random(n) < self.radio.random_loss
         draws = self.rng.random(n)
         for i in range(n):
             if self.in_burst:
@@ -102,6 +105,7 @@ class Receiver:
 
     def receive(self, response: np.ndarray) -> Reception:
         """Receiver effects on ``(F, n_used, n_rx)`` channel responses in sqrt(mW)."""
+        n_frames: int
         n_frames, n_sub, n_rx = response.shape
         rng = self.rng
         power_mw = np.mean(np.abs(response) ** 2, axis=(1, 2))

@@ -50,10 +50,10 @@ def open_recording(path: Path, storage: str, ros1: bool) -> tuple[Any, RosbagsKi
     return writer, RosbagsKit(writer.store)
 
 
-def params_for(scenario: Scenario) -> dict:
+def params_for(scenario: Scenario) -> dict[str, Any]:
     """The parameters the pipeline needs for this scenario's radio and building."""
     radio = scenario.radio
-    graph = {"radio_pose": [float(v) for v in radio.radio_pose]}
+    graph: dict[str, Any] = {"radio_pose": [float(v) for v in radio.radio_pose]}
     if scenario.ap_mount_height > 0.0:  # the operator's tape measure: APs above the radio
         graph["ap_height"] = round(scenario.ap_mount_height - float(radio.radio_pose[2]), 3)
     params = {

@@ -9,6 +9,7 @@ different radio. Every problem is a :class:`ConfigError` naming the field.
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -104,7 +105,7 @@ class OdometrySpec:
 
     model: str
     rate_hz: float
-    overrides: dict = field(default_factory=dict)
+    overrides: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -156,11 +157,18 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 # ----------------------------------------------------------------------------- validation
 
 
-def _inside(point: tuple[float, ...], origin: tuple, size: tuple, tol: float = 1e-9) -> bool:
+def _inside(
+    point: tuple[float, ...],
+    origin: tuple[float, ...],
+    size: tuple[float, ...],
+    tol: float = 1e-9,
+) -> bool:
     return all(origin[i] - tol <= point[i] <= origin[i] + size[i] + tol for i in range(2))
 
 
-def scenario_from_mapping(raw: dict, source: str = "<scenario>", default_name="") -> Scenario:
+def scenario_from_mapping(
+    raw: dict[str, Any], source: str = "<scenario>", default_name: str = ""
+) -> Scenario:
     """A validated :class:`Scenario` from a parsed scenario file."""
     top = Section(raw, "", source)
     floor = top.section("floor")
@@ -257,7 +265,7 @@ def scenario_from_mapping(raw: dict, source: str = "<scenario>", default_name=""
     order = c.integer("reflection_order", 1)
     if order not in (0, 1, 2):
         raise c.fail("reflection_order", f"must be 0 (direct only), 1 or 2, got {order}")
-    channel = ChannelSpec(
+    channel_spec = ChannelSpec(
         reflection_order=order,
         path_loss_exponent=c.number("path_loss_exponent", 2.0, 0.0, strict=True),
         shadowing_db=c.number("shadowing_db", 3.0, 0.0),
@@ -325,7 +333,7 @@ def scenario_from_mapping(raw: dict, source: str = "<scenario>", default_name=""
         walls=tuple(walls),
         access_points=tuple(aps),
         radio=radio,
-        channel=channel,
+        channel=channel_spec,
         robot=robot,
         odometry=odometry,
         ap_mount_height=ap_mount_height,

@@ -4,9 +4,11 @@ that keys caches of recordings. :mod:`wais_ros.tools.sim.scenario` validates wha
 import hashlib
 import sys
 from pathlib import Path
+from typing import Any
 
 import yaml
 
+from wais_ros.core.config import YamlLoader, yaml_problem
 from wais_ros.core.errors import ConfigError, WaisError
 
 
@@ -33,7 +35,7 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
     return path
 
 
-def merge(base: dict, over: dict) -> dict:
+def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     """``over`` on top of ``base``: mappings merge recursively, anything else replaces."""
     out = dict(base)
     for key, value in over.items():
@@ -44,15 +46,15 @@ def merge(base: dict, over: dict) -> dict:
     return out
 
 
-def read_raw(path: Path, seen: tuple[Path, ...] = ()) -> dict:
+def read_raw(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
     if path.resolve() in seen:
         raise ConfigError(f"{path}: extends: circular ({' -> '.join(p.name for p in seen)})")
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = yaml.load(path.read_text(), Loader=YamlLoader)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}".replace("\n", " ")) from exc
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read: {exc}") from exc
+        raise ConfigError(f"{path}: not valid YAML: {yaml_problem(exc)}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read: {exc}") from None
     if not isinstance(raw, dict):
         raise ConfigError(f"{path}: a scenario file must be a mapping")
     parent = raw.pop("extends", None)

@@ -33,7 +33,11 @@ class Section:
         return self.data[key]
 
     def number(
-        self, key: str, default: float | None = None, low: float | None = None, strict=False
+        self,
+        key: str,
+        default: float | None = None,
+        low: float | None = None,
+        strict: bool = False,
     ) -> float:
         value = self.get(key, default)
         if isinstance(value, bool) or not isinstance(value, int | float):
@@ -56,7 +60,9 @@ class Section:
             raise self.fail(key, f"must be an integer, got {value!r}")
         return value
 
-    def text(self, key: str, default: str | None = None, choices: tuple | None = None) -> str:
+    def text(
+        self, key: str, default: str | None = None, choices: tuple[str, ...] | None = None
+    ) -> str:
         value = self.get(key, default)
         if not isinstance(value, str) or not value:
             raise self.fail(key, f"must be a non-empty string, got {value!r}")
@@ -64,7 +70,7 @@ class Section:
             raise self.fail(key, f"must be one of {', '.join(choices)}, got {value!r}")
         return value
 
-    def vector(self, key: str, size: int | None = None, default: Any = None) -> tuple:
+    def vector(self, key: str, size: int | None = None, default: Any = None) -> tuple[Any, ...]:
         value = self.get(key, default)
         ok = isinstance(value, list | tuple) and all(
             isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v) for v in value

@@ -21,4 +21,5 @@ class ShadowingField:
         if self.sigma_db == 0:
             return np.zeros(len(xy))
         waves = np.cos(np.asarray(xy) @ self.omega.T + self.phase)
-        return self.sigma_db * np.sqrt(2.0 / _FEATURES) * waves.sum(axis=-1)
+        loss_db: np.ndarray = self.sigma_db * np.sqrt(2.0 / _FEATURES) * waves.sum(axis=-1)
+        return loss_db

@@ -30,7 +30,7 @@ from wais_ros.tools.sim.receiver import Receiver
 from wais_ros.tools.sim.recording import open_recording, output_paths, write_params
 from wais_ros.tools.sim.scenario import AccessPointSpec, Scenario, load_scenario
 from wais_ros.tools.sim.shadowing import ShadowingField
-from wais_ros.tools.sim.uwb_link import WALL_MAP, UwbLink, uwb_plan, wall_map_msg
+from wais_ros.tools.sim.uwb_link import WALL_MAP, Event, UwbLink, uwb_plan, wall_map_msg
 
 WINDOW_S = 10.0
 AP_MAP_PERIOD_S = 1.0
@@ -94,7 +94,14 @@ class RadioMount:
 class _AccessPointLink:
     """Everything about one AP's packets: schedule, shadowing, receiver state."""
 
-    def __init__(self, index: int, ap: AccessPointSpec, scenario: Scenario, duration_s, rng):
+    def __init__(
+        self,
+        index: int,
+        ap: AccessPointSpec,
+        scenario: Scenario,
+        duration_s: float,
+        rng: np.random.Generator,
+    ) -> None:
         self.index = index
         self.ap = ap
         self.mac = mac_from_str(ap.mac)
@@ -157,7 +164,7 @@ def _receive_window(
     mount: RadioMount,
     plan: FloorPlan,
     scenario: Scenario,
-):
+) -> list[tuple[float, int, int, np.ndarray]]:
     """Frames of one AP within a window: ``[(t, seq, rssi, raw csi)]`` of those received."""
     times = link.times[sel]
     if len(times) == 0:
@@ -205,7 +212,9 @@ class _Run:
     uwb: UwbLink | None = None
 
 
-def _write_recording(run: _Run, path: Path, storage: str, ros1: bool, progress: bool) -> dict:
+def _write_recording(
+    run: _Run, path: Path, storage: str, ros1: bool, progress: bool
+) -> dict[str, int]:
     """Receive and write the run window by window, every topic in stamp order.
 
     Returns the CSI frames written per AP MAC.
@@ -227,7 +236,7 @@ def _write_recording(run: _Run, path: Path, storage: str, ros1: bool, progress: 
     with writer, make_bar(disable=not progress) as bar:
         for w0 in windows:
             w1 = min(w0 + WINDOW_S, duration + 1e-9)
-            events = []  # (stamp_ns, priority, tiebreak, topic, msgtype, payload)
+            events: list[Event] = []
             for link in links:
                 sel = (link.times >= w0) & (link.times < w1)
                 for t, seq, rssi, raw in _receive_window(link, sel, truth, mount, plan, scenario):
@@ -281,7 +290,9 @@ def _write_recording(run: _Run, path: Path, storage: str, ros1: bool, progress: 
     return frames_written
 
 
-def _uwb_link(scenario: Scenario, plan: FloorPlan, duration: float, rng) -> UwbLink | None:
+def _uwb_link(
+    scenario: Scenario, plan: FloorPlan, duration: float, rng: np.random.Generator
+) -> UwbLink | None:
     """The UWB exchanges of the run through the floor plan with UWB's wall losses."""
     spec = scenario.uwb
     if spec is None:

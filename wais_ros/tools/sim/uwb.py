@@ -213,7 +213,8 @@ def antenna_delay_taps(radio: UwbRadioSpec) -> float:
 def timestamp_error_s(acc: Accumulator, radio: UwbRadioSpec, calibration: float) -> np.ndarray:
     """How much later than the true first arrival the chip timestamps each reception."""
     fp = leading_edge(acc.cir, radio)
-    return (fp - calibration - acc.first_arrival_tap) * SAMPLE_PERIOD_S
+    late_s: np.ndarray = (fp - calibration - acc.first_arrival_tap) * SAMPLE_PERIOD_S
+    return late_s
 
 
 def ds_twr_range(
@@ -244,4 +245,5 @@ def ds_twr_range(
     t5_true = t5 / ka
     t6 = stamp(kt * (t5_true + tof_s + e3))
     ra, da, rb, db = t4 - t1, t5 - t4, t6 - t3, t3 - t2
-    return SPEED_OF_LIGHT * (ra * rb - da * db) / (ra + rb + da + db)
+    range_m: np.ndarray = SPEED_OF_LIGHT * (ra * rb - da * db) / (ra + rb + da + db)
+    return range_m

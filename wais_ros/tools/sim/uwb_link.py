@@ -11,6 +11,7 @@ reception. A frame whose leading edge clears no threshold is lost, and so is its
 """
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,10 @@ from wais_ros.tools.sim.uwb import (
     uwb_paths,
 )
 from wais_ros.tools.sim.uwb_spec import UwbSpec, tag_world_positions
+
+#: a message of the simulated recording, ``(stamp_ns, priority, tiebreak, topic, msgtype,
+#: payload)``: sorted on the first three; what the payload is goes with the topic
+Event = tuple[int, int, int, str, str, Any]
 
 WALL_MAP = "rf_msgs/msg/WallMap"
 
@@ -130,7 +135,8 @@ class UwbLink:
         offsets = self._walk + np.cumsum(walk, axis=0)
         if len(times):
             self._last_t, self._walk = float(times[-1]), offsets[-1]
-        return self.ppm0 + offsets
+        ppm: np.ndarray = self.ppm0 + offsets
+        return ppm
 
     def exchange(self, w0: float, w1: float, truth: DrivenPath, start_ns: int) -> UwbExchanges:
         """Every exchange within ``[w0, w1)`` s at the tag's true positions on ``truth``."""
@@ -167,11 +173,11 @@ class UwbLink:
         stamps = start_ns + np.round((times + tof) * NS_PER_S).astype(np.int64)
         return UwbExchanges(stamps[ok], anchor_of[ok], cir[ok], fp[ok], rng_m[ok])
 
-    def events(self, w0: float, w1: float, truth: DrivenPath, start_ns: int) -> list[tuple]:
+    def events(self, w0: float, w1: float, truth: DrivenPath, start_ns: int) -> list[Event]:
         """``(stamp, priority, tiebreak, topic, msgtype, (builder, item))`` of the window."""
         ex = self.exchange(w0, w1, truth, start_ns)
         self.written += len(ex.stamp_ns)
-        out = []
+        out: list[Event] = []
         tag, frame_id = self.spec.tag.id, self.spec.frame_id
         for i in range(len(ex.stamp_ns)):
             stamp, anchor_id = int(ex.stamp_ns[i]), self.spec.anchors[ex.anchor[i]].id

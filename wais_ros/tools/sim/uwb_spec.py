@@ -58,7 +58,7 @@ class UwbSpec:
 
 def _radio(section: Section) -> UwbRadioSpec:
     """The radio's fields, each optional (the defaults are a DWM1001 on channel 5)."""
-    values = {}
+    values: dict[str, Any] = {}
     for f in dataclasses.fields(UwbRadioSpec):
         if f.name not in section.data:
             continue
@@ -75,7 +75,7 @@ def _radio(section: Section) -> UwbRadioSpec:
     return radio
 
 
-def uwb_from_section(top: Section, materials: dict, inside: Any) -> UwbSpec:
+def uwb_from_section(top: Section, materials: dict[str, Any], inside: Any) -> UwbSpec:
     """A validated :class:`UwbSpec` from the scenario's top-level section (``top.section``).
 
     ``materials`` are the floor's materials (name -> Material); ``inside(point)`` tells
