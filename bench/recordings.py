@@ -53,5 +53,5 @@ def calibrated_params(scenario: str = "office", seed: int = 1) -> Path:
         bag / "params.yaml",
         bag.with_name(bag.name + "-calibrated.yaml"),
         "processing_node",
-        compensation_dir=str(compensation),
+        compensation_dir=str(Path(compensation).resolve()),  # relative: from the file's folder
     )

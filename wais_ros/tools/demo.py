@@ -83,7 +83,7 @@ def demo(
         office / "params.yaml",
         out_dir / "params.yaml",
         "processing_node",
-        compensation_dir=str(compensation),
+        compensation_dir=str(compensation.resolve()),  # a relative one is read from out_dir
     )
 
     _step("3/5 wais run: bearings + Wi-Fi graph over the whole recording")
